@@ -1,0 +1,1 @@
+"""The flight controller: control laws (fc.control, no I/O) and the MAVLink autopilot process."""
