@@ -49,3 +49,61 @@ class VehicleSample:
     rates_frd_rad_s: tuple    # body rates (p, q, r) in FRD
     landed: bool
     crashed: bool
+
+
+def new_mavlink(system_id: int, component_id: int):
+    """A pymavlink MAVLink 2 codec that turns junk into bad-data messages, never exceptions."""
+    from pymavlink.dialects.v20 import common as mavlink
+
+    mav = mavlink.MAVLink(None, srcSystem=system_id, srcComponent=component_id)
+    mav.robust_parsing = True
+    return mav
+
+
+def parse_datagram(mav, data: bytes) -> tuple[list, int]:
+    """(messages, bad) of one datagram: bad counts undecodable chunks (bad CRC, junk,
+    unknown ids, a truncated tail). Each datagram is parsed on its own, so a broken one
+    cannot spill into the next."""
+    from pymavlink.dialects.v20 import common as mavlink
+
+    mav.buf = bytearray()
+    mav.buf_index = 0
+    mav.expected_length = mavlink.HEADER_LEN_V1 + 2
+    try:
+        msgs = mav.parse_buffer(data) or []
+    except Exception:  # pymavlink raises on some corrupt headers even when robust
+        return [], 1
+    good = [m for m in msgs if m.get_type() != "BAD_DATA" and not m.get_type().startswith("UNKNOWN_")]
+    leftover = len(mav.buf) - mav.buf_index > 0
+    return good, len(msgs) - len(good) + leftover
+
+
+def encode_sample(mav, s: VehicleSample) -> bytes:
+    """ODOMETRY + EXTENDED_SYS_STATE, concatenated in one datagram."""
+    from pymavlink.dialects.v20 import common as mavlink
+
+    nan21 = [float("nan")] * 21
+    odo = mav.odometry_encode(
+        s.time_usec, mavlink.MAV_FRAME_LOCAL_NED, mavlink.MAV_FRAME_LOCAL_NED,
+        *s.pos_ned_m, list(s.q_ned_frd), *s.vel_ned_m_s, *s.rates_frd_rad_s, nan21, nan21,
+        0, mavlink.MAV_ESTIMATOR_TYPE_NAIVE, QUALITY_CRASHED if s.crashed else QUALITY_OK)
+    landed = mavlink.MAV_LANDED_STATE_ON_GROUND if s.landed else mavlink.MAV_LANDED_STATE_IN_AIR
+    ext = mav.extended_sys_state_encode(mavlink.MAV_VTOL_STATE_UNDEFINED, landed)
+    return bytes(odo.pack(mav)) + bytes(ext.pack(mav))
+
+
+def decode_sample(odometry, landed_state: int) -> VehicleSample:
+    """The VehicleSample an ODOMETRY message (and the landed state beside it) carries."""
+    from pymavlink.dialects.v20 import common as mavlink
+
+    o = odometry
+    return VehicleSample(time_usec=o.time_usec, pos_ned_m=(o.x, o.y, o.z), vel_ned_m_s=(o.vx, o.vy, o.vz),
+                         q_ned_frd=tuple(o.q), rates_frd_rad_s=(o.rollspeed, o.pitchspeed, o.yawspeed),
+                         landed=landed_state == mavlink.MAV_LANDED_STATE_ON_GROUND,
+                         crashed=o.quality == QUALITY_CRASHED)
+
+
+def encode_controls(mav, time_usec: int, controls) -> bytes:
+    """HIL_ACTUATOR_CONTROLS answering the state stamped ``time_usec``."""
+    padded = list(controls) + [0.0] * (16 - len(controls))
+    return bytes(mav.hil_actuator_controls_encode(time_usec, padded, 0, LOCKSTEP_FLAG).pack(mav))

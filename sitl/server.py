@@ -1,0 +1,187 @@
+"""The simulator's lockstep MAVLink loop: the thin I/O shell around sitl.world.
+
+Simulated time advances only when the flight controller answers the current state
+(HIL_ACTUATOR_CONTROLS stamped with that state's time): one answer, one control period.
+Older stamps are duplicates and ignored; a silence longer than ``resend_s`` of wall time
+re-sends the current state, so a datagram lost either way costs time, never bits.
+Pacing (``speedup``) only delays sends; it never changes what is computed.
+"""
+from __future__ import annotations
+
+import math
+import random
+import socket
+import sys
+import time
+from collections import Counter
+from dataclasses import dataclass
+
+from quadlib import simlink
+from sitl import telemetry
+from sitl.world import Contact, SimVehicle
+
+HEARTBEAT_PERIOD_S = 1.0
+
+
+@dataclass
+class ServerOptions:
+    control_hz: float = 250.0
+    speedup: float = 0.0          # 0: as fast as the loop allows; 1: real time
+    resend_s: float = 0.010
+    loss: float = 0.0             # injected datagram loss, each direction, for tests
+    loss_seed: int = 0
+
+
+class LockstepServer:
+    def __init__(self, vehicle: SimVehicle, sock: socket.socket, options: ServerOptions, log=sys.stderr):
+        if not (options.control_hz > 0 and math.isfinite(options.control_hz)):
+            raise ValueError(f"control rate must be a positive number of Hz, got {options.control_hz!r}")
+        self.vehicle, self.sock, self.opt, self.log = vehicle, sock, options, log
+        self.period_us = round(1e6 / options.control_hz)
+        self.mav = simlink.new_mavlink(simlink.SIM_SYSTEM_ID, simlink.SIM_COMPONENT_ID)
+        self.counts: Counter = Counter()
+        self._warned: set = set()
+        self._loss = random.Random(options.loss_seed)
+        self.peer = None
+        self.running = True
+        self._reset_time()
+
+    def _reset_time(self) -> None:
+        self.vehicle.reset()
+        self.noise = telemetry.noise_generator(self.vehicle)
+        self.t_us = 0
+        self._last_state = None
+        self._wall0 = None
+        self._crash_reported = False
+
+    # --- sending -------------------------------------------------------------------
+    def _send(self, data: bytes) -> None:
+        if self.peer is None:
+            return
+        if self.opt.loss and self._loss.random() < self.opt.loss:
+            self.counts["dropped_out"] += 1
+            return
+        try:
+            self.sock.sendto(data, self.peer)
+        except OSError as exc:
+            self.warn("send", f"cannot send to {self.peer}: {exc.strerror}")
+
+    def _send_state(self) -> None:
+        if self._last_state is None:
+            s = telemetry.sample(self.vehicle, self.t_us, self.noise)
+            self._last_state = simlink.encode_sample(self.mav, s)
+            if s.crashed and not self._crash_reported:
+                self._crash_reported = True
+                speed = getattr(self.vehicle, "impact_speed_m_s", float("nan"))
+                self._statustext(2, f"SIM: crash at t={self.t_us / 1e6:.3f}s, impact {speed:.1f} m/s")
+            self._pace()
+        self._send(self._last_state)
+
+    def _pace(self) -> None:
+        if self.opt.speedup <= 0:
+            return
+        now = time.monotonic()
+        if self._wall0 is None:
+            self._wall0 = now - self.t_us * 1e-6 / self.opt.speedup
+        delay = self._wall0 + self.t_us * 1e-6 / self.opt.speedup - now
+        if delay > 0:
+            time.sleep(delay)
+
+    def _statustext(self, severity: int, text: str) -> None:
+        self._send(bytes(self.mav.statustext_encode(severity, text.encode()[:50]).pack(self.mav)))
+
+    def _heartbeat(self) -> None:
+        from pymavlink.dialects.v20 import common as m
+
+        self._send(bytes(self.mav.heartbeat_encode(m.MAV_TYPE_QUADROTOR, m.MAV_AUTOPILOT_INVALID, 0, 0,
+                                                   m.MAV_STATE_ACTIVE).pack(self.mav)))
+
+    def warn(self, kind: str, text: str) -> None:
+        self.counts[kind] += 1
+        if kind not in self._warned:
+            self._warned.add(kind)
+            print(f"sitl: warning: {text} (further ones are only counted)", file=self.log, flush=True)
+
+    # --- receiving -----------------------------------------------------------------
+    def handle_datagram(self, data: bytes, addr) -> None:
+        if self.opt.loss and self._loss.random() < self.opt.loss:
+            self.counts["dropped_in"] += 1
+            return
+        msgs, bad = simlink.parse_datagram(self.mav, data)
+        if bad:
+            self.warn("malformed", f"ignored a malformed datagram from {addr[0]}:{addr[1]}")
+        for msg in msgs:
+            kind = msg.get_type()
+            if kind in ("HIL_ACTUATOR_CONTROLS", "HEARTBEAT", "COMMAND_LONG"):
+                self.peer = addr  # answer whoever drives us
+            if kind == "HIL_ACTUATOR_CONTROLS":
+                self._on_controls(msg)
+            elif kind == "COMMAND_LONG":
+                self._on_command(msg)
+            elif kind == "HEARTBEAT":
+                if self._last_state is None or self.t_us == 0:
+                    self._send_state()
+            else:
+                self.warn("unknown", f"ignored unexpected {kind} message")
+
+    def _on_controls(self, msg) -> None:
+        if msg.time_usec < self.t_us:
+            self.counts["duplicate"] += 1
+            return
+        if msg.time_usec > self.t_us:
+            self.warn("future", f"ignored controls stamped {msg.time_usec} us, ahead of simulated time {self.t_us} us")
+            return
+        controls = list(msg.controls[:4])
+        for i, c in enumerate(controls):
+            if not math.isfinite(c):
+                self.warn("nonfinite", "non-finite rotor command treated as 0")
+                controls[i] = 0.0
+            elif c < 0.0 or c > 1.0:
+                self.warn("clamped", f"rotor command {c!r} outside [0, 1] clamped")
+        if self.vehicle.contact is not Contact.CRASHED:
+            self.vehicle.advance(telemetry.rotor_command(self.vehicle, controls), self.period_us * 1e-6)
+        self.t_us += self.period_us
+        self._last_state = None
+        self.counts["steps"] += 1
+        self._send_state()
+
+    def _on_command(self, msg) -> None:
+        from pymavlink.dialects.v20 import common as m
+
+        if msg.target_component not in (0, simlink.SIM_COMPONENT_ID):
+            return
+        if msg.command == m.MAV_CMD_PREFLIGHT_REBOOT_SHUTDOWN and msg.param1 == 1:
+            self._reset_time()
+            result = m.MAV_RESULT_ACCEPTED
+        else:
+            result = m.MAV_RESULT_UNSUPPORTED
+        self._send(bytes(self.mav.command_ack_encode(msg.command, result).pack(self.mav)))
+        if result == m.MAV_RESULT_ACCEPTED:
+            self._send_state()
+
+    # --- the loop ------------------------------------------------------------------
+    def run(self, max_wall_s: float | None = None) -> None:
+        """Serve until ``running`` is cleared (signal) or ``max_wall_s`` passes."""
+        self.sock.settimeout(self.opt.resend_s)
+        start = time.monotonic()
+        next_hb = start
+        while self.running:
+            now = time.monotonic()
+            if max_wall_s is not None and now - start > max_wall_s:
+                break
+            if now >= next_hb:
+                self._heartbeat()
+                next_hb = now + HEARTBEAT_PERIOD_S
+            try:
+                data, addr = self.sock.recvfrom(65536)
+            except socket.timeout:
+                if self.peer is not None:
+                    self.counts["resent"] += 1
+                    self._send_state()
+                continue
+            except OSError as exc:  # e.g. ICMP port unreachable surfaced on Linux
+                self.counts["socket_error"] += 1
+                if exc.errno is None:
+                    raise
+                continue
+            self.handle_datagram(data, addr)
