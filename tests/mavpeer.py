@@ -14,10 +14,15 @@ from pymavlink.dialects.v20 import common as mavlink
 from quadlib import simlink
 
 
-def start_sim(instance: int, *extra: str) -> subprocess.Popen:
-    return subprocess.Popen([sys.executable, "-m", "sitl", "--instance", str(instance), *extra],
+def start_sim(instance: int, *extra: str, wait: bool = True) -> subprocess.Popen:
+    """Start ``python -m sitl``; with ``wait``, return once it has bound its port."""
+    proc = subprocess.Popen([sys.executable, "-m", "sitl", "--instance", str(instance), *extra],
                             stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True,
                             env={**os.environ, "PYTHONUNBUFFERED": "1"})
+    if wait:
+        line = proc.stderr.readline()
+        assert "udp 127.0.0.1" in line, line + proc.stderr.read()
+    return proc
 
 
 def stop(proc: subprocess.Popen) -> str:
@@ -65,10 +70,18 @@ class Peer:
                 return simlink.decode_sample(odo[0], ext[0].landed_state if ext else 0)
         raise TimeoutError("no state from the simulator")
 
-    def connect(self):
-        self.send(bytes(self.mav.heartbeat_encode(mavlink.MAV_TYPE_GCS, mavlink.MAV_AUTOPILOT_INVALID,
-                                                  0, 0, 0).pack(self.mav)), lossy=False)
-        return self.recv()
+    def connect(self, deadline_s: float = 10.0):
+        """Heartbeat until the simulator answers with its state (it learns our address)."""
+        hb = bytes(self.mav.heartbeat_encode(mavlink.MAV_TYPE_GCS, mavlink.MAV_AUTOPILOT_INVALID,
+                                             0, 0, 0).pack(self.mav))
+        end = time.monotonic() + deadline_s
+        while time.monotonic() < end:
+            self.send(hb, lossy=False)
+            try:
+                return self.recv(deadline_s=0.1)
+            except TimeoutError:
+                continue
+        raise TimeoutError("the simulator never answered a heartbeat")
 
     def fly(self, script, steps: int, first=None):
         """Lockstep for ``steps`` periods; returns the distinct samples in time order."""

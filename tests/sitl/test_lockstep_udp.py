@@ -45,8 +45,6 @@ def sim(request):
     def launch(instance, *extra):
         p = start_sim(instance, *extra)
         procs.append(p)
-        time.sleep(0.3)
-        assert p.poll() is None, p.stderr.read()
         return p
     yield launch
     for p in procs:
@@ -121,7 +119,7 @@ def test_bad_vehicle_file_is_refused_naming_the_key(tmp_path):
     bad = tmp_path / "bad.yaml"
     text = (load_vehicle.__globals__["DEFAULT_VEHICLE"]).read_text().replace("mass_kg: 0.65", "mass_kg: -1")
     bad.write_text(text)
-    proc = start_sim(46, "--vehicle", str(bad))
+    proc = start_sim(46, "--vehicle", str(bad), wait=False)
     _, err = proc.communicate(timeout=20)
     assert proc.returncode == 2
     assert err.strip().count("\n") == 0 and "mass_kg" in err and "negative" in err
