@@ -1,0 +1,68 @@
+"""``python -m fc``: the flight controller as its own process (see fc.autopilot)."""
+from __future__ import annotations
+
+import argparse
+import math
+import signal
+import sys
+from pathlib import Path
+
+from fc.autopilot import Autopilot, Options, parse_endpoint
+from fc.param_store import ParamStore
+from quadlib.config import ConfigError
+from quadlib.mission import Home
+from quadlib.params import CONTROLLERS
+from quadlib.vehicle import DEFAULT_VEHICLE, load_vehicle
+
+
+def main(argv=None) -> int:
+    p = argparse.ArgumentParser(prog="python -m fc", description=__doc__)
+    p.add_argument("--instance", type=int, default=0, help="simulator at udp 9002+10*I, GCS at 14550+10*I")
+    p.add_argument("--controller", choices=CONTROLLERS, default="smc")
+    p.add_argument("--gains", help="gains YAML for --controller (default fc/gains/<controller>.yaml)")
+    p.add_argument("--vehicle", default=str(DEFAULT_VEHICLE), help="the controller's model of the vehicle")
+    p.add_argument("--control-hz", type=float, default=250.0, help="must match the simulator's (default 250)")
+    p.add_argument("--sysid", type=int, default=1, help="MAVLink system id (default 1)")
+    p.add_argument("--out", action="append", default=[], metavar="URL", help="extra GCS endpoint udp:HOST:PORT")
+    p.add_argument("--no-default-gcs", action="store_true", help="do not send to 127.0.0.1:14550+10*I")
+    p.add_argument("--home", default="43.5867,13.5150,100", metavar="LAT,LON,ALT",
+                   help="home: latitude, longitude (deg), altitude AMSL (m)")
+    p.add_argument("--log-dir", default="runs/fc", help="flight logs go to LOG_DIR/instanceI/ (default runs/fc)")
+    args = p.parse_args(argv)
+    try:
+        outs = [parse_endpoint(u) for u in args.out]
+        lat, lon, alt = (float(v) for v in args.home.split(","))
+        if not (-90 <= lat <= 90 and -180 <= lon <= 180 and math.isfinite(alt)):
+            raise ValueError(f"--home {args.home!r} is out of range")
+        if not 1 <= args.sysid <= 250:
+            raise ValueError(f"--sysid {args.sysid} must be in 1..250")
+        if not (args.control_hz > 0 and math.isfinite(args.control_hz)):
+            raise ValueError(f"--control-hz must be positive, got {args.control_hz}")
+        store = ParamStore(args.controller, args.gains)
+        model = load_vehicle(args.vehicle)
+    except (ConfigError, ValueError) as exc:
+        print(f"fc: {exc}", file=sys.stderr)
+        return 2
+    opt = Options(instance=args.instance, system_id=args.sysid, outs=outs, home=Home(lat, lon, alt),
+                  log_dir=Path(args.log_dir), gcs_default=not args.no_default_gcs, control_hz=args.control_hz)
+    ap = Autopilot(model, store, opt)
+
+    def stop(*_):
+        ap.running = False
+
+    signal.signal(signal.SIGTERM, stop)
+    signal.signal(signal.SIGINT, stop)
+    print(f"fc: instance {args.instance}, {args.controller}, simulator udp 127.0.0.1:{opt_port(args.instance)}, "
+          f"ground stations udp 127.0.0.1:{14550 + 10 * args.instance} (listening on "
+          f"{ap.gcs_sock.getsockname()[1]})", file=sys.stderr, flush=True)
+    ap.run()
+    return 0
+
+
+def opt_port(instance: int) -> int:
+    from quadlib.simlink import sim_port
+    return sim_port(instance)
+
+
+if __name__ == "__main__":
+    sys.exit(main())

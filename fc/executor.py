@@ -1,0 +1,237 @@
+"""The mission executor: mission items → a smooth, time-parameterised reference.
+
+How the reference is built (t = 0 at mission start, world z-up, yaw held at 0 — the
+paper's task; item yaw fields are ignored):
+- NAV_TAKEOFF: straight up from where the vehicle stands to the item's altitude, on a
+  minimum-jerk (quintic) profile lasting Δz / MIS_TAKEOFF_SPD. Its lat/lon are ignored,
+  as multicopters do.
+- A run of NAV_WAYPOINTs: one path through the leg's start point and every waypoint,
+  a cubic spline in chord length s (not-a-knot ends), flown along s at the speed in
+  force (MIS_CRUISE_SPD, or the last DO_CHANGE_SPEED) with raised-cosine speed-up and
+  slow-down ramps whose peak acceleration is MIS_ACCEL, so the vehicle starts and ends
+  the run at rest. Position, velocity P'(s) ṡ and acceleration P''(s) ṡ² + P'(s) s̈ are
+  analytic. A waypoint hold time, a NAV_LOITER_TIME or a DO_CHANGE_SPEED ends the run.
+- NAV_LOITER_TIME: fly to its point as above, then hold for param1 seconds.
+- NAV_LAND: fly to its point at the current height if it has one, then descend at
+  MIS_LAND_SPD (raised-cosine ramp in) and keep descending until touchdown.
+"""
+from __future__ import annotations
+
+import bisect
+import math
+from dataclasses import dataclass, field
+from typing import Callable
+
+import numpy as np
+from scipy.interpolate import CubicSpline
+
+from fc.control import Reference
+from quadlib import mission as M
+
+ZERO = (0.0, 0.0, 0.0)
+
+
+@dataclass(frozen=True)
+class Speeds:
+    takeoff_m_s: float = 0.5
+    cruise_m_s: float = 1.0
+    land_m_s: float = 0.4
+    accel_m_s2: float = 1.0
+
+
+@dataclass
+class Leg:
+    duration_s: float
+    fn: Callable[[float], tuple]           # τ → (pos, vel, acc)
+    seq: int | Callable[[float], int]      # mission item being flown
+    kind: str
+    end: tuple = ZERO                      # position at the end (for the next leg)
+
+
+def _hold(point, duration, seq, kind="hold") -> Leg:
+    p = tuple(point)
+    return Leg(duration, lambda tau: (p, ZERO, ZERO), seq, kind, p)
+
+
+def _takeoff(start, altitude, speed, seq) -> Leg:
+    x0, y0, z0 = start
+    dz = altitude - z0
+    T = max(abs(dz) / speed, 1.0)
+
+    def fn(tau):
+        u = min(max(tau / T, 0.0), 1.0)
+        s = u ** 3 * (10 - 15 * u + 6 * u * u)
+        ds = 30 * u * u * (1 - u) ** 2 / T
+        dds = 60 * u * (1 - u) * (1 - 2 * u) / (T * T)
+        return (x0, y0, z0 + dz * s), (0.0, 0.0, dz * ds), (0.0, 0.0, dz * dds)
+    return Leg(T, fn, seq, "takeoff", (x0, y0, altitude))
+
+
+def _ramp_profile(length, speed, accel):
+    """s(t), ṡ, s̈ along a path of ``length`` starting and ending at rest; returns (T, f)."""
+    v = min(speed, math.sqrt(2 * accel * length / math.pi))
+    Ta = math.pi * v / (2 * accel)
+    s_ramp = v * Ta / 2
+    Tc = (length - 2 * s_ramp) / v
+    T = 2 * Ta + Tc
+    k = v * math.pi / (2 * Ta)
+
+    def f(t):
+        if t <= 0:
+            return 0.0, 0.0, 0.0
+        if t < Ta:
+            return v / 2 * (t - Ta / math.pi * math.sin(math.pi * t / Ta)), v / 2 * (1 - math.cos(math.pi * t / Ta)), k * math.sin(math.pi * t / Ta)
+        if t <= Ta + Tc:
+            return s_ramp + v * (t - Ta), v, 0.0
+        if t < T:
+            tau = T - t
+            return (length - v / 2 * (tau - Ta / math.pi * math.sin(math.pi * tau / Ta)),
+                    v / 2 * (1 - math.cos(math.pi * tau / Ta)), -k * math.sin(math.pi * tau / Ta))
+        return length, 0.0, 0.0
+    return T, f
+
+
+def _path(points, seqs, speed, accel) -> Leg | None:
+    """A spline through ``points`` (the first is where the leg starts)."""
+    pts, sq = [np.asarray(points[0], float)], [seqs[0]]
+    for p, s in zip(points[1:], seqs[1:]):
+        p = np.asarray(p, float)
+        if np.linalg.norm(p - pts[-1]) > 1e-6:
+            pts.append(p)
+            sq.append(s)
+    if len(pts) < 2:
+        return None
+    P = np.array(pts)
+    knots = np.concatenate([[0.0], np.cumsum(np.linalg.norm(np.diff(P, axis=0), axis=1))])
+    spline = CubicSpline(knots, P, bc_type="not-a-knot" if len(P) > 3 else "natural", axis=0)
+    d1, d2 = spline.derivative(1), spline.derivative(2)
+    T, prof = _ramp_profile(knots[-1], speed, accel)
+
+    def fn(tau):
+        s, ds, dds = prof(tau)
+        p, t1, t2 = spline(s), d1(s), d2(s)
+        return tuple(p.tolist()), tuple((t1 * ds).tolist()), tuple((t2 * ds * ds + t1 * dds).tolist())
+
+    def seq(tau):
+        s = prof(tau)[0]
+        return sq[min(bisect.bisect_right(knots, s), len(sq) - 1)]
+    return Leg(T, fn, seq, "path", tuple(P[-1].tolist()))
+
+
+def _land(start, speed, accel, seq) -> Leg:
+    x0, y0, z0 = start
+    Ta = math.pi * speed / (2 * accel)
+
+    def fn(tau):
+        if tau < Ta:
+            s = speed / 2 * (tau - Ta / math.pi * math.sin(math.pi * tau / Ta))
+            v = speed / 2 * (1 - math.cos(math.pi * tau / Ta))
+            a = speed * math.pi / (2 * Ta) * math.sin(math.pi * tau / Ta)
+        else:
+            s, v, a = speed * Ta / 2 + speed * (tau - Ta), speed, 0.0
+        return (x0, y0, z0 - s), (0.0, 0.0, -v), (0.0, 0.0, -a)
+    return Leg(math.inf, fn, seq, "land", (x0, y0, -math.inf))
+
+
+@dataclass
+class Plan:
+    """Legs flown one after another; ``reference(t)`` for t ≥ 0 s since the plan began."""
+
+    legs: list = field(default_factory=list)
+
+    def __post_init__(self):
+        self.starts = []
+        t = 0.0
+        for leg in self.legs:
+            self.starts.append(t)
+            t += leg.duration_s
+        self.duration_s = t
+
+    def locate(self, t: float):
+        i = max(0, bisect.bisect_right(self.starts, t) - 1)
+        if t >= self.duration_s and self.legs and math.isfinite(self.duration_s):
+            i = len(self.legs) - 1
+        return self.legs[i], min(t - self.starts[i], self.legs[i].duration_s)
+
+    def reference(self, t: float) -> tuple[Reference, int, str]:
+        """(reference, current mission item seq, leg kind) at time t."""
+        leg, tau = self.locate(t)
+        pos, vel, acc = leg.fn(tau)
+        seq = leg.seq(tau) if callable(leg.seq) else leg.seq
+        return Reference(pos_m=pos, vel_m_s=vel, acc_m_s2=acc), seq, leg.kind
+
+    @property
+    def finished(self):
+        return lambda t: math.isfinite(self.duration_s) and t >= self.duration_s
+
+
+def hold_plan(point) -> Plan:
+    return Plan([_hold(point, math.inf, -1)])
+
+
+def land_plan(point, speeds: Speeds) -> Plan:
+    return Plan([_land(point, speeds.land_m_s, speeds.accel_m_s2, -1)])
+
+
+def takeoff_plan(point, altitude, speeds: Speeds) -> Plan:
+    leg = _takeoff(point, altitude, speeds.takeoff_m_s, -1)
+    return Plan([leg, _hold(leg.end, math.inf, -1)])
+
+
+def mission_plan(items: list[M.Item], home: M.Home, start, speeds: Speeds, first: int = 0) -> Plan:
+    """The legs of ``items[first:]`` flown from ``start`` (x, y, z up, m)."""
+    legs: list[Leg] = []
+    here = tuple(start)
+    speed = speeds.cruise_m_s
+    run_pts, run_seq = [], []
+
+    def flush():
+        nonlocal here
+        if run_pts:
+            leg = _path([here] + run_pts, [run_seq[0]] + run_seq, speed, speeds.accel_m_s2)
+            if leg is not None:
+                legs.append(leg)
+                here = leg.end
+            run_pts.clear()
+            run_seq.clear()
+
+    def fly_to(point, seq):
+        nonlocal here
+        leg = _path([here, point], [seq, seq], speed, speeds.accel_m_s2)
+        if leg is not None:
+            legs.append(leg)
+            here = leg.end
+
+    for seq in range(first, len(items)):
+        it = items[seq]
+        if it.command == M.DO_CHANGE_SPEED:
+            flush()
+            if it.param2 > 0:
+                speed = it.param2
+        elif it.command == M.NAV_TAKEOFF:
+            flush()
+            leg = _takeoff(here, it.altitude_up(home), speeds.takeoff_m_s, seq)
+            legs.append(leg)
+            here = leg.end
+        elif it.command == M.NAV_WAYPOINT:
+            run_pts.append(it.local_enu(home))
+            run_seq.append(seq)
+            if it.param1 > 0:
+                flush()
+                legs.append(_hold(here, it.param1, seq))
+        elif it.command == M.NAV_LOITER_TIME:
+            flush()
+            if it.has_position():
+                fly_to(it.local_enu(home), seq)
+            legs.append(_hold(here, it.param1, seq))
+        elif it.command == M.NAV_LAND:
+            flush()
+            if it.has_position():
+                e, n, _ = it.local_enu(home)
+                fly_to((e, n, here[2]), seq)
+            legs.append(_land(here, speeds.land_m_s, speeds.accel_m_s2, seq))
+            break
+    flush()
+    if not legs or math.isfinite(sum(leg.duration_s for leg in legs)):
+        legs.append(_hold(here, math.inf, len(items) - 1))
+    return Plan(legs)

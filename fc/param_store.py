@@ -1,0 +1,58 @@
+"""The FC's parameter values, validated against quadlib.params, and the controller they
+describe. Values are kept as MAVLink carries them (float32), so what a GCS reads back is
+exactly what flies."""
+from __future__ import annotations
+
+from pathlib import Path
+
+from fc.control import Controller, ControlModel
+from fc.control.gains import GAINS_DIR, GAINS_TYPES
+from quadlib.config import from_mapping, load_yaml_mapping
+from quadlib.params import BY_NAME, CONTROLLERS, PARAMS, controller_params, gains_file_to_params
+from quadlib.simlink import f32
+
+
+class ParamStore:
+    def __init__(self, controller: str, gains_path: str | Path | None = None):
+        self.values: dict[str, float] = {p.name: f32(p.default) for p in PARAMS if p.controller is None}
+        for name in CONTROLLERS:
+            path = gains_path if (name == controller and gains_path) else GAINS_DIR / f"{name}.yaml"
+            self.values.update({k: f32(v) for k, v in
+                                gains_file_to_params(name, load_yaml_mapping(path), str(path)).items()})
+        self.values["CTRL_TYPE"] = float(CONTROLLERS.index(controller))
+
+    @property
+    def names(self) -> list[str]:
+        return [p.name for p in PARAMS]
+
+    def set(self, name: str, value: float) -> str | None:
+        """Store ``value`` (as float32) or return why it is refused."""
+        spec = BY_NAME.get(name)
+        if spec is None:
+            return f"unknown parameter {name!r}"
+        reason = spec.check(value)
+        if reason is None:
+            reason = spec.check(f32(value))
+        if reason:
+            return reason
+        self.values[name] = f32(value)
+        return None
+
+    @property
+    def controller_name(self) -> str:
+        return CONTROLLERS[int(self.values["CTRL_TYPE"])]
+
+    def gains(self, controller: str | None = None):
+        """The gains dataclass of ``controller`` (default: CTRL_TYPE) from current values."""
+        controller = controller or self.controller_name
+        mapping: dict = {"outer_loop": {}}
+        for spec in controller_params(controller):
+            key = spec.gains_key
+            if key.startswith("outer_loop."):
+                mapping["outer_loop"][key.split(".", 1)[1]] = self.values[spec.name]
+            else:
+                mapping[key] = self.values[spec.name]
+        return from_mapping(GAINS_TYPES[controller], mapping, "parameters")
+
+    def make_controller(self, model: ControlModel, dt_s: float) -> Controller:
+        return Controller(self.controller_name, self.gains(), model, dt_s)

@@ -1,0 +1,1 @@
+"""The ground-station script: missions, flights and PSO campaigns over MAVLink only."""

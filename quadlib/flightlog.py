@@ -1,0 +1,53 @@
+"""The per-flight log the FC writes and the GCS reads: one CSV row per control period.
+
+Columns carry units; values are written with 17 significant digits, so indices
+re-computed from the file equal the FC's to the last bit of float64.
+"""
+from __future__ import annotations
+
+import io
+import json
+from pathlib import Path
+
+import numpy as np
+
+from quadlib.indices import axis_indices, indices
+
+COLUMNS = ("t_s", "x_m", "y_m", "z_m", "vx_m_s", "vy_m_s", "vz_m_s", "phi_rad", "theta_rad", "psi_rad",
+           "p_rad_s", "q_rad_s", "r_rad_s", "xd_m", "yd_m", "zd_m", "vxd_m_s", "vyd_m_s", "vzd_m_s",
+           "axd_m_s2", "ayd_m_s2", "azd_m_s2", "psid_rad", "U1_n", "U2_n", "U3_n", "U4_n_m",
+           "c1", "c2", "c3", "c4", "seq")
+COL = {name: i for i, name in enumerate(COLUMNS)}
+
+
+def write(path: Path, rows, meta: dict) -> None:
+    """CSV with a '# ' JSON header line of metadata; written to a temp file, then renamed."""
+    path = Path(path)
+    path.parent.mkdir(parents=True, exist_ok=True)
+    buf = io.StringIO()
+    buf.write("# " + json.dumps(meta, sort_keys=True) + "\n")
+    buf.write(",".join(COLUMNS) + "\n")
+    np.savetxt(buf, np.asarray(rows, dtype=float).reshape(-1, len(COLUMNS)), fmt="%.17g", delimiter=",")
+    tmp = path.with_suffix(".tmp")
+    tmp.write_text(buf.getvalue())
+    tmp.replace(path)
+
+
+def read(path: Path) -> tuple[np.ndarray, dict]:
+    path = Path(path)
+    with path.open() as f:
+        meta = json.loads(f.readline()[2:])
+        f.readline()
+        data = np.loadtxt(f, delimiter=",", ndmin=2)
+    return data.reshape(-1, len(COLUMNS)), meta
+
+
+def log_indices(data: np.ndarray) -> dict:
+    """Per-axis and total IAE, ISE, ITAE, ITSE of e9, e11, e7, plus yaw."""
+    t = data[:, COL["t_s"]]
+    err = np.stack([data[:, COL["x_m"]] - data[:, COL["xd_m"]], data[:, COL["y_m"]] - data[:, COL["yd_m"]],
+                    data[:, COL["z_m"]] - data[:, COL["zd_m"]]], axis=1)
+    out = axis_indices(t, err)
+    yaw_err = np.angle(np.exp(1j * (data[:, COL["psi_rad"]] - data[:, COL["psid_rad"]])))
+    out["yaw"] = indices(t, yaw_err)
+    return out

@@ -1,0 +1,63 @@
+"""Launch a real simulator + flight-controller pair for a test and connect a GCS link."""
+from __future__ import annotations
+
+import contextlib
+import math
+import os
+import subprocess
+import sys
+
+from gcs.link import Link
+from quadlib import mission as M
+
+ENV = {**os.environ, "PYTHONUNBUFFERED": "1"}
+
+
+def spawn(module: str, *args: str) -> subprocess.Popen:
+    return subprocess.Popen([sys.executable, "-m", module, *args], stdout=subprocess.DEVNULL,
+                            stderr=subprocess.PIPE, text=True, env=ENV)
+
+
+def stop(proc: subprocess.Popen) -> str:
+    if proc.poll() is None:
+        proc.terminate()
+    try:
+        return proc.communicate(timeout=10)[1]
+    except subprocess.TimeoutExpired:
+        proc.kill()
+        return proc.communicate()[1]
+
+
+@contextlib.contextmanager
+def pair(instance: int, tmp_path, sim_args=(), fc_args=(), connect=True):
+    """(link, sim, fc): sitl starting at the figure-8's start (3, 0, 0), fc logging to tmp_path."""
+    sim = spawn("sitl", "--instance", str(instance), "--start-ned", "0,3,0", *sim_args)
+    fc = spawn("fc", "--instance", str(instance), "--log-dir", str(tmp_path), *fc_args)
+    link = None
+    try:
+        if connect:
+            link = Link(f"udpin:127.0.0.1:{14550 + 10 * instance}", timeout_s=20)
+        yield link, sim, fc
+    finally:
+        if link is not None:
+            link.close()
+        stop(fc)
+        stop(sim)
+
+
+def figure8_items(points: int = 64, speed: float = 1.0) -> list[M.Item]:
+    """Takeoff at (3, 0), the 8 x = 3 cos s, y = 1.5 sin 2s at 2 m, land at the start (LOCAL_ENU)."""
+    items = [M.Item(M.NAV_TAKEOFF, M.FRAME_LOCAL_ENU, z=2.0), M.Item(M.DO_CHANGE_SPEED, M.FRAME_MISSION, param2=speed)]
+    for k in range(1, points + 1):
+        s = 2 * math.pi * k / points
+        items.append(M.Item(M.NAV_WAYPOINT, M.FRAME_LOCAL_ENU, x=round(3 * math.cos(s), 4),
+                            y=round(1.5 * math.sin(2 * s), 4), z=2.0))
+    items.append(M.Item(M.NAV_LAND, M.FRAME_LOCAL_ENU, x=3.0, y=0.0, z=0.0))
+    return items
+
+
+def hop_items() -> list[M.Item]:
+    """A short mission: up to 1 m, one metre East, land. About 8 s of flight."""
+    return [M.Item(M.NAV_TAKEOFF, M.FRAME_LOCAL_ENU, z=1.0),
+            M.Item(M.NAV_WAYPOINT, M.FRAME_LOCAL_ENU, x=4.0, y=0.0, z=1.0),
+            M.Item(M.NAV_LAND, M.FRAME_LOCAL_ENU, x=4.0, y=0.0, z=0.0)]
