@@ -24,8 +24,8 @@ from pathlib import Path
 from pymavlink.dialects.v20 import common as mav
 
 from fc.control import ControlModel
-from fc.executor import Speeds, hold_plan, land_plan, mission_plan, takeoff_plan
-from fc.flight import Flight, Limits, Outcome
+from fc.executor import hold_plan, land_plan, mission_plan, takeoff_plan
+from fc.flight import Flight, Outcome
 from fc.mission_server import MissionServer
 from fc.param_store import ParamStore
 from fc import telemetry
@@ -210,14 +210,6 @@ class Autopilot:
             self.tele.send_now(self, mav.MAVLINK_MSG_ID_MISSION_CURRENT)
 
     # -- flights -------------------------------------------------------------------
-    def _limits(self) -> Limits:
-        v = self.params.values
-        return Limits(v["FS_TILT_MAX"], v["FS_POS_ERR_MAX"], v["FS_TIME_MAX"])
-
-    def _speeds(self) -> Speeds:
-        v = self.params.values
-        return Speeds(v["MIS_TAKEOFF_SPD"], v["MIS_CRUISE_SPD"], v["MIS_LAND_SPD"], v["MIS_ACCEL"])
-
     def _position(self) -> tuple:
         e, n, u = frames.pos_ned_to_enu(*self.sample.pos_ned_m)
         return (e, n, u)
@@ -225,7 +217,7 @@ class Autopilot:
     def _start_flight(self, plan, in_mission: bool) -> None:
         dt = 1.0 / self.opt.control_hz
         controller = self.params.make_controller(self.model, dt)
-        self.flight = Flight(controller, plan, self._limits(), self.sample.time_usec, in_mission)
+        self.flight = Flight(controller, plan, self.params.limits(), self.sample.time_usec, in_mission)
         self.missions.locked = in_mission
         self.reached = -1
         self.answered_us = -1
@@ -410,7 +402,7 @@ class Autopilot:
         return mav.MAV_RESULT_DENIED
 
     def _start_mission(self, first: int) -> None:
-        plan = mission_plan(self.missions.items, self.opt.home, self._position(), self._speeds(), first)
+        plan = mission_plan(self.missions.items, self.opt.home, self._position(), self.params.speeds(), first)
         self.sub_mode = SUB_MISSION
         self._start_flight(plan, in_mission=True)
 
@@ -430,7 +422,7 @@ class Autopilot:
         else:
             self.sub_mode = SUB_MISSION
             here = self.flight.last_ref.pos_m
-            self.flight.set_plan(mission_plan(self.missions.items, self.opt.home, here, self._speeds(), first),
+            self.flight.set_plan(mission_plan(self.missions.items, self.opt.home, here, self.params.speeds(), first),
                                  self.answered_us, in_mission=True)
         return mav.MAV_RESULT_ACCEPTED
 
@@ -439,7 +431,7 @@ class Autopilot:
             return mav.MAV_RESULT_TEMPORARILY_REJECTED
         alt = p[6] if math.isfinite(p[6]) and p[6] > 0 else 2.0
         self.sub_mode = SUB_TAKEOFF
-        self._start_flight(takeoff_plan(self._position(), alt, self._speeds()), in_mission=False)
+        self._start_flight(takeoff_plan(self._position(), alt, self.params.speeds()), in_mission=False)
         return mav.MAV_RESULT_ACCEPTED
 
     def _cmd_land(self, p):
@@ -459,7 +451,7 @@ class Autopilot:
         self.sub_mode = sub
         if self.flight is not None:
             here = self.flight.last_ref.pos_m if self.flight.last_ref else self._position()
-            plan = hold_plan(here) if sub == SUB_LOITER else land_plan(here, self._speeds())
+            plan = hold_plan(here) if sub == SUB_LOITER else land_plan(here, self.params.speeds())
             self.flight.set_plan(plan, self.answered_us, in_mission=False)
             self.missions.locked = False
         self.tele.send_now(self, mav.MAVLINK_MSG_ID_HEARTBEAT)

@@ -7,6 +7,8 @@ from pathlib import Path
 
 from fc.control import Controller, ControlModel
 from fc.control.gains import GAINS_DIR, GAINS_TYPES
+from fc.executor import Speeds
+from fc.flight import Limits
 from quadlib.config import from_mapping, load_yaml_mapping
 from quadlib.params import BY_NAME, CONTROLLERS, PARAMS, controller_params, gains_file_to_params
 from quadlib.simlink import f32
@@ -56,3 +58,11 @@ class ParamStore:
 
     def make_controller(self, model: ControlModel, dt_s: float) -> Controller:
         return Controller(self.controller_name, self.gains(), model, dt_s)
+
+    def speeds(self) -> Speeds:
+        v = self.values
+        return Speeds(v["MIS_TAKEOFF_SPD"], v["MIS_CRUISE_SPD"], v["MIS_LAND_SPD"], v["MIS_ACCEL"])
+
+    def limits(self) -> Limits:
+        v = self.values
+        return Limits(v["FS_TILT_MAX"], v["FS_POS_ERR_MAX"], v["FS_TIME_MAX"])

@@ -40,6 +40,7 @@ class Link:
         self.texts: list[str] = []
         self._chunks: dict = {}
         self._last_hb_sent = 0.0
+        self.quiet = False   # True: send no heartbeats (to play a lost ground station)
         hb = self.wait(lambda m: m.get_type() == "HEARTBEAT" and m.autopilot != mav.MAV_AUTOPILOT_INVALID
                        and m.get_srcComponent() == mav.MAV_COMP_ID_AUTOPILOT1, timeout_s)
         if hb is None:
@@ -60,7 +61,7 @@ class Link:
         elif msg.get_type() == "HEARTBEAT" and msg.get_srcComponent() == mav.MAV_COMP_ID_AUTOPILOT1:
             self.heartbeat = msg
         now = time.monotonic()
-        if now - self._last_hb_sent > 1.0:
+        if not self.quiet and now - self._last_hb_sent > 1.0:
             self._last_hb_sent = now
             self.conn.mav.heartbeat_send(mav.MAV_TYPE_GCS, mav.MAV_AUTOPILOT_INVALID, 0, 0, mav.MAV_STATE_ACTIVE)
         return msg

@@ -89,3 +89,31 @@ def fly(vehicle: VehicleParams, controller: Controller, reference: Callable[[flo
             sim.advance(telemetry.rotor_command(sim, controls), controller.dt_s)
     arr = lambda rows: np.array(rows, dtype=float)  # noqa: E731
     return Flight(arr(rows_t), arr(rows_pos), arr(rows_ref), arr(rows_eul), arr(rows_U), arr(rows_c), status)
+
+
+def fly_mission(vehicle: VehicleParams, model_vehicle: VehicleParams, store, items, home,
+                start_position_m=(3.0, 0.0, 0.0), control_hz: float = 250.0, physics_hz: float = 1000.0):
+    """A mission flown exactly as the FC process flies it, without processes or sockets.
+
+    ``store`` is an fc.param_store.ParamStore: the same float32 gains, speeds and limits the
+    FC would hold. Returns the fc.flight.Flight (its rows are the FC's log rows).
+    """
+    from fc.control import ControlModel
+    from fc.executor import mission_plan
+    from fc.flight import Flight
+
+    sim = SimVehicle(vehicle, start_position_m=tuple(start_position_m), physics_hz=physics_hz)
+    rng = telemetry.noise_generator(sim)
+    period_us = round(1e6 / control_hz)
+    controller = store.make_controller(ControlModel.from_params(model_vehicle), 1.0 / control_hz)
+    s = telemetry.sample(sim, 0, rng)
+    start = frames.pos_ned_to_enu(*s.pos_ned_m)
+    flight = Flight(controller, mission_plan(items, home, start, store.speeds()), store.limits(), s.time_usec)
+    t_us = 0
+    while True:
+        controls = flight.step(s)
+        if flight.outcome is not None:
+            return flight
+        sim.advance(telemetry.rotor_command(sim, controls), period_us * 1e-6)
+        t_us += period_us
+        s = telemetry.sample(sim, t_us, rng)

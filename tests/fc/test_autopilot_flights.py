@@ -1,0 +1,108 @@
+"""GIVEN a real sitl + fc pair WHEN missions are flown over MAVLink THEN they end on
+touchdown with finite indices, repeat bit for bit (after reset, under 5 % loss, against
+the in-process harness), and every failsafe ends the flight with the right flag."""
+from __future__ import annotations
+
+import math
+import time
+
+import numpy as np
+import pytest
+from pymavlink.dialects.v20 import common as mav
+
+from fc.param_store import ParamStore
+from harness.closed_loop import fly_mission
+from quadlib import flightlog
+from quadlib import mission as M
+from quadlib.vehicle import DEFAULT_VEHICLE, load_vehicle
+from tests.pairs import figure8_items, hop_items, pair
+
+VEHICLE = load_vehicle()
+
+
+def in_process(items, controller="smc", **params):
+    store = ParamStore(controller)
+    for k, v in params.items():
+        assert store.set(k, v) is None
+    return np.array(fly_mission(VEHICLE, VEHICLE, store, items, M.Home()).rows)
+
+
+def fly(link, items, timeout_s=120):
+    assert link.upload(items) == M.ACCEPTED
+    rep = link.fly_mission(timeout_s=timeout_s)
+    data, meta = flightlog.read(rep.log_path)
+    return rep, data, meta
+
+
+def test_figure8_mission_lands_disarms_and_repeats_bit_for_bit(tmp_path):
+    with pair(62, tmp_path) as (link, _, _):
+        rep, data, meta = fly(link, figure8_items())
+        assert rep.outcome_text == "landed at the end of the mission" and meta["outcome"] == "COMPLETED"
+        hb = link.wait(lambda m: m.get_type() == "HEARTBEAT" and m.get_srcComponent() == 1, 3)
+        assert not hb.base_mode & mav.MAV_MODE_FLAG_SAFETY_ARMED
+        idx = flightlog.log_indices(data)["total"]
+        for k in ("iae", "ise", "itae", "itse"):
+            assert math.isfinite(idx[k]) and rep.values[k.upper()] == pytest.approx(idx[k], rel=1e-6)
+        assert 27.0 < data[-1, 0] < 33.0                 # about 30 s, as in the paper
+        assert rep.values["FLIGHT_T"] == pytest.approx(data[-1, 0], rel=1e-6)
+        assert np.array_equal(data, in_process(figure8_items()))
+        link.reset_vehicle()
+        rep2, data2, _ = fly(link, figure8_items())
+        assert np.array_equal(data, data2) and rep2.log_path != rep.log_path
+
+
+def test_five_percent_loss_on_the_simulator_link_changes_no_bit(tmp_path):
+    with pair(63, tmp_path, sim_args=("--loss", "0.05", "--loss-seed", "9", "--resend-ms", "3")) as (link, sim, _):
+        _, data, _ = fly(link, hop_items())
+    assert np.array_equal(data, in_process(hop_items()))
+
+
+def test_simulator_link_lost_cuts_motors_and_disarms(tmp_path):
+    with pair(64, tmp_path, fc_args=()) as (link, sim, _):
+        link.set_param("FS_SIM_TIMEOUT", 0.5)
+        assert link.upload(figure8_items()) == M.ACCEPTED
+        link.require(mav.MAV_CMD_COMPONENT_ARM_DISARM, 1, what="arming")
+        link.require(mav.MAV_CMD_MISSION_START, what="mission start")
+        time.sleep(0.5)
+        sim.kill()
+        t_kill = time.monotonic()
+        rep = link.wait_report(10)
+        assert rep.outcome_text == "aborted: simulator link lost"
+        assert time.monotonic() - t_kill < 3
+        assert rep.values["COMPLETED"] == 0 and math.isfinite(rep.values["IAE"])
+        assert link.command(mav.MAV_CMD_COMPONENT_ARM_DISARM, 1) == mav.MAV_RESULT_DENIED
+
+
+def test_crash_reported_by_the_simulator_disarms_and_flags_the_flight(tmp_path):
+    fragile = tmp_path / "fragile.yaml"  # a landing at MIS_LAND_SPD = 0.4 m/s breaks it
+    fragile.write_text(DEFAULT_VEHICLE.read_text().replace("crash_speed_m_s: 2.0", "crash_speed_m_s: 0.1"))
+    with pair(65, tmp_path, sim_args=("--vehicle", str(fragile))) as (link, _, _):
+        rep, data, meta = fly(link, hop_items())
+        assert meta["outcome"] == "CRASHED" and rep.values["CRASHED"] == 1 and rep.values["COMPLETED"] == 0
+        assert math.isfinite(rep.values["IAE"]) and rep.values["IAE"] > 0
+        assert link.command(mav.MAV_CMD_COMPONENT_ARM_DISARM, 1) == mav.MAV_RESULT_DENIED
+        assert any("crashed" in t for t in link.texts)
+        link.reset_vehicle()
+        assert link.command(mav.MAV_CMD_COMPONENT_ARM_DISARM, 1) == mav.MAV_RESULT_ACCEPTED
+
+
+def test_divergence_aborts_the_flight_with_finite_indices(tmp_path):
+    with pair(66, tmp_path, fc_args=("--controller", "pid")) as (link, _, _):
+        link.set_param("PID_PITCH_P", 100.0)   # no damping, far too stiff: unstable
+        link.set_param("PID_PITCH_D", 0.0)
+        rep, data, meta = fly(link, hop_items())
+    assert meta["outcome"] == "DIVERGED_TILT" and rep.values["DIVERGED"] == 1
+    assert math.isfinite(rep.values["IAE"]) and data.shape[0] > 100
+    assert np.array_equal(data, in_process(hop_items(), "pid", PID_PITCH_P=100.0, PID_PITCH_D=0.0))
+
+
+def test_ground_station_lost_mid_mission_lets_the_mission_continue(tmp_path):
+    with pair(67, tmp_path) as (link, _, _):
+        link.set_param("FS_GCS_TIMEOUT", 0.5)
+        assert link.upload(figure8_items()) == M.ACCEPTED
+        link.require(mav.MAV_CMD_COMPONENT_ARM_DISARM, 1, what="arming")
+        link.require(mav.MAV_CMD_MISSION_START, what="mission start")
+        link.quiet = True   # no more heartbeats or commands from us
+        rep = link.wait_report(120)
+        assert any("GCS link lost: mission continues" in t for t in link.texts)
+        assert rep.outcome_text == "landed at the end of the mission"
