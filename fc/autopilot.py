@@ -386,6 +386,7 @@ class Autopilot:
                 return mav.MAV_RESULT_DENIED
             self.armed = True
             self.text("armed")
+            self.tele.send_now(self, mav.MAVLINK_MSG_ID_HEARTBEAT)
             if self.sub_mode == SUB_MISSION:
                 self._start_mission(self.missions.current)
             return mav.MAV_RESULT_ACCEPTED

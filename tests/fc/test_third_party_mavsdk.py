@@ -1,0 +1,46 @@
+"""GIVEN a real sitl + fc pair WHEN MAVSDK (the PyPI ``mavsdk`` package, its own MAVLink
+stack in C++) drives it THEN it uploads, downloads, arms, starts and watches the landing
+with no special settings."""
+from __future__ import annotations
+
+import time
+
+from mavsdk import ComponentType, Configuration, Mavsdk
+from mavsdk.plugins.action import Action
+from mavsdk.plugins.mission_raw import MissionItem, MissionRaw, MissionRawResult
+from mavsdk.plugins.telemetry import Telemetry
+
+from tests.pairs import hop_items, pair
+
+INSTANCE = 68
+
+
+def test_mavsdk_flies_a_mission_to_landing(tmp_path):
+    with pair(INSTANCE, tmp_path, connect=False):
+        sdk = Mavsdk(Configuration.create_with_component_type(ComponentType.GROUND_STATION))
+        sdk.add_any_connection(f"udpin://0.0.0.0:{14550 + 10 * INSTANCE}")
+        system = sdk.first_autopilot(20.0)
+        assert system is not None
+        mission, action, telemetry = MissionRaw(system), Action(system), Telemetry(system)
+        items = [MissionItem(seq=i, frame=it.frame, command=it.command, current=int(i == 0), autocontinue=1,
+                             param1=it.param1, param2=it.param2, param3=it.param3, param4=it.param4,
+                             x=it.wire_int()[0], y=it.wire_int()[1], z=it.z, mission_type=0)
+                 for i, it in enumerate(hop_items())]
+        assert mission.upload_mission(items) == MissionRawResult.SUCCESS
+        back = mission.download_mission()
+        assert [(i.command, i.x, i.y, i.z) for i in back] == [(i.command, i.x, i.y, i.z) for i in items]
+        action.arm()
+        end = time.monotonic() + 3
+        while not telemetry.armed() and time.monotonic() < end:
+            time.sleep(0.05)
+        assert telemetry.armed()
+        assert mission.start_mission() == MissionRawResult.SUCCESS
+        seen_in_air = False
+        end = time.monotonic() + 60
+        while time.monotonic() < end:
+            seen_in_air |= bool(telemetry.in_air())
+            if seen_in_air and not telemetry.armed():
+                break
+            time.sleep(0.05)
+        assert seen_in_air and not telemetry.armed() and not telemetry.in_air()
+        sdk.destroy()
