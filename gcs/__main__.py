@@ -1,0 +1,149 @@
+"""``python -m gcs``: the ground station. Every subcommand speaks MAVLink only.
+
+  launch   start a simulator + flight controller pair for QGC, MAVProxy or MAVSDK
+  export   write a mission as a QGroundControl .plan or a QGC WPL 110 .waypoints file
+  upload   upload a mission (.yaml, .plan, .waypoints) to a flight controller
+  fly      fly a mission and print IAE, ISE, ITAE, ITSE (launches its own pair by default)
+"""
+from __future__ import annotations
+
+import argparse
+import sys
+import time
+from datetime import datetime
+from pathlib import Path
+
+from quadlib.config import ConfigError, load_yaml_mapping
+from quadlib.params import CONTROLLERS, gains_file_to_params
+
+
+def _gains(controller: str, path: str | None) -> dict:
+    if path is None:
+        return {}
+    return gains_file_to_params(controller, load_yaml_mapping(path), path)
+
+
+def cmd_launch(args) -> int:
+    from gcs.processes import Pair, free_instance, ports
+
+    instance = args.instance if args.instance is not None else free_instance()
+    n, e, d = (float(v) for v in args.start_ned.split(","))
+    pair = Pair(instance, args.controller, (n, e, d), args.speedup, Path(args.log_dir))
+    pair.start()
+    _, gcs_port, fc_port = ports(instance)
+    print(f"instance {instance}: simulator udp 127.0.0.1:{ports(instance)[0]}, flight controller ({args.controller})")
+    print(f"  ground stations: it sends to udp 127.0.0.1:{gcs_port} and answers on udp port {fc_port}")
+    print(f"  QGroundControl: listens on {gcs_port} by default (instance 0)")
+    print(f"  MAVProxy:       mavproxy.py --master=udpin:127.0.0.1:{gcs_port}")
+    print(f"  MAVSDK:         udpin://0.0.0.0:{gcs_port}")
+    print("Ctrl-C stops both.", flush=True)
+    try:
+        while pair.alive():
+            time.sleep(0.2)
+        print("a child process exited; stopping", file=sys.stderr)
+        return 1
+    except KeyboardInterrupt:
+        return 0
+    finally:
+        pair.stop()
+
+
+def cmd_export(args) -> int:
+    from gcs import missionfile
+
+    mission = missionfile.load(args.mission)
+    out = Path(args.output)
+    (missionfile.export_plan if args.format == "plan" else missionfile.export_waypoints)(mission, out)
+    print(f"wrote {out}: {len(mission.items)} items")
+    return 0
+
+
+def cmd_upload(args) -> int:
+    from gcs import missionfile
+    from gcs.link import Link
+    from quadlib import mission as M
+
+    mission = missionfile.load(args.mission)
+    link = Link(args.connect, timeout_s=args.timeout)
+    try:
+        result = link.upload(mission.items)
+    finally:
+        link.close()
+    names = {v: k for k, v in vars(M).items() if isinstance(v, int) and k.isupper() and k in (
+        "ACCEPTED", "ERROR", "UNSUPPORTED_FRAME", "UNSUPPORTED", "NO_SPACE", "INVALID", "INVALID_PARAM1",
+        "INVALID_PARAM2", "INVALID_PARAM5_X", "INVALID_PARAM6_Y", "INVALID_PARAM7", "INVALID_SEQUENCE", "DENIED",
+        "OPERATION_CANCELLED")}
+    print(f"MISSION_ACK: MAV_MISSION_{names.get(result, result)} ({len(mission.items)} items)")
+    return 0 if result == M.ACCEPTED else 1
+
+
+def cmd_fly(args) -> int:
+    from gcs import fly, missionfile
+    from gcs.link import Link
+    from gcs.processes import Pair, free_instance
+
+    mission = missionfile.load(args.mission)
+    gains = _gains(args.controller, args.gains)
+    out = Path(args.out) if args.out else Path("runs") / f"fly-{args.controller}-{datetime.now():%Y%m%d-%H%M%S}"
+    pair = None
+    try:
+        if args.connect:
+            url = args.connect
+        else:
+            pair = Pair(free_instance(), args.controller, mission.start_ned, args.speedup, out / "fc-logs").start()
+            url = pair.url
+        link = Link(url, timeout_s=20)
+        try:
+            summary, data = fly.fly(link, mission, args.controller, gains)
+        finally:
+            link.close()
+    finally:
+        if pair is not None:
+            pair.stop()
+    fly.write_outputs(out, summary, data)
+    print(f"{args.controller}: {summary['outcome'].lower().replace('_', ' ')}, {summary['flight_time_s']:.2f} s "
+          f"of flight in {summary['wall_time_s']:.2f} s of wall time")
+    print(fly.table(summary))
+    print(f"summary, log and figures in {out}/")
+    return 0 if summary["completed"] else 1
+
+
+def main(argv=None) -> int:
+    p = argparse.ArgumentParser(prog="python -m gcs", description=__doc__,
+                                formatter_class=argparse.RawDescriptionHelpFormatter)
+    sub = p.add_subparsers(dest="command", required=True)
+    s = sub.add_parser("launch", help="start a simulator + flight controller pair")
+    s.add_argument("--instance", type=int)
+    s.add_argument("--controller", choices=CONTROLLERS, default="smc")
+    s.add_argument("--speedup", type=float, default=1.0, help="1 = real time (default), 0 = as fast as possible")
+    s.add_argument("--start-ned", default="0,3,0", help="initial position N,E,D in m (default: the figure-8 start)")
+    s.add_argument("--log-dir", default="runs/fc")
+    s.set_defaults(func=cmd_launch)
+    s = sub.add_parser("export", help="write a .plan or .waypoints file")
+    s.add_argument("mission")
+    s.add_argument("--format", choices=["plan", "waypoints"], required=True)
+    s.add_argument("-o", "--output", required=True)
+    s.set_defaults(func=cmd_export)
+    s = sub.add_parser("upload", help="upload a mission")
+    s.add_argument("mission")
+    s.add_argument("--connect", required=True, help="e.g. udpin:127.0.0.1:14550")
+    s.add_argument("--timeout", type=float, default=10.0)
+    s.set_defaults(func=cmd_upload)
+    s = sub.add_parser("fly", help="fly a mission and print the indices")
+    s.add_argument("mission")
+    s.add_argument("--controller", choices=CONTROLLERS, default="smc")
+    s.add_argument("--gains", help="gains YAML (as fc/gains/*.yaml or a campaign's best.yaml)")
+    s.add_argument("--connect", help="fly an already running flight controller, e.g. udpin:127.0.0.1:14550")
+    s.add_argument("--speedup", type=float, default=0.0, help="0 = as fast as possible (default), 1 = real time")
+    s.add_argument("--out", help="output folder (default runs/fly-<controller>-<time>)")
+    s.set_defaults(func=cmd_fly)
+    args = p.parse_args(argv)
+    try:
+        return args.func(args)
+    except (ConfigError, RuntimeError) as exc:
+        print(f"gcs: {exc}", file=sys.stderr)
+        return 2
+
+
+if __name__ == "__main__":
+    sys.exit(main())

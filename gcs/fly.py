@@ -1,0 +1,65 @@
+"""One flight as a ground station flies it: set the gains, reset, upload, arm, start,
+wait for touchdown, and turn the FC's log into a summary, a table and figures."""
+from __future__ import annotations
+
+import json
+import shutil
+import time
+from pathlib import Path
+
+from gcs.link import Link, LinkError
+from gcs.missionfile import Mission
+from quadlib import flightlog
+from quadlib import mission as M
+from quadlib.indices import INDEX_NAMES
+from quadlib.params import CONTROLLERS, controller_params
+
+
+def set_gains(link: Link, controller: str, params: dict) -> dict:
+    """CTRL_TYPE and every given gain by PARAM_SET, each echo checked; returns what the FC holds."""
+    link.set_param("CTRL_TYPE", CONTROLLERS.index(controller))
+    return {name: link.set_param(name, value) for name, value in params.items()}
+
+
+def read_gains(link: Link, controller: str) -> dict:
+    values = link.params()
+    return {p.name: values[p.name] for p in controller_params(controller)}
+
+
+def fly(link: Link, mission: Mission, controller: str, gains: dict | None = None, timeout_s: float = 600.0):
+    """Fly ``mission`` once; returns (summary dict, log array)."""
+    set_gains(link, controller, gains or {})
+    flown = read_gains(link, controller)
+    link.reset_vehicle()
+    result = link.upload(mission.items)
+    if result != M.ACCEPTED:
+        raise LinkError(f"mission upload refused: MISSION_ACK {result} ({link.texts[-1] if link.texts else ''})")
+    t0 = time.monotonic()
+    report = link.fly_mission(timeout_s=timeout_s)
+    wall = time.monotonic() - t0
+    data, meta = flightlog.read(report.log_path)
+    idx = flightlog.log_indices(data)
+    summary = {"controller": controller, "outcome": meta["outcome"], "completed": meta["outcome"] == "COMPLETED",
+               "crashed": meta["outcome"] == "CRASHED",
+               "diverged": meta["outcome"].startswith("DIVERGED") or meta["outcome"] == "CONTROLLER_FAULT",
+               **{k: idx["total"][k] for k in INDEX_NAMES}, "per_axis": idx,
+               "flight_time_s": float(data[-1, 0]) if len(data) else 0.0, "wall_time_s": wall,
+               "gains": flown, "mission": mission.source, "fc_log": report.log_path}
+    return summary, data
+
+
+def write_outputs(out: Path, summary: dict, data) -> None:
+    out.mkdir(parents=True, exist_ok=True)
+    shutil.copyfile(summary["fc_log"], out / "flight.csv")
+    summary = {**summary, "log": str((out / "flight.csv").resolve())}
+    (out / "summary.json").write_text(json.dumps(summary, indent=2, sort_keys=True) + "\n")
+    from gcs import plots
+    plots.flight_figures({summary["controller"]: data}, out)
+
+
+def table(summary: dict) -> str:
+    rows = [f"{'axis':<7}{'IAE':>10}{'ISE':>10}{'ITAE':>11}{'ITSE':>10}"]
+    for axis in ("x", "y", "z", "total"):
+        i = summary["per_axis"][axis]
+        rows.append(f"{axis:<7}{i['iae']:>10.4f}{i['ise']:>10.4f}{i['itae']:>11.4f}{i['itse']:>10.4f}")
+    return "\n".join(rows)

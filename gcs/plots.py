@@ -1,0 +1,100 @@
+"""PNG figures of a flight in the style of the paper's Figs. 4–8: the 3-D path against the
+reference, the x, y, z errors over time, and the cumulative indices."""
+from __future__ import annotations
+
+from pathlib import Path
+
+import matplotlib
+
+matplotlib.use("Agg")
+import matplotlib.pyplot as plt  # noqa: E402
+import numpy as np  # noqa: E402
+
+from quadlib.flightlog import COL  # noqa: E402
+
+
+def _cols(data, *names):
+    return [data[:, COL[n]] for n in names]
+
+
+def path_3d(flights: dict, out: Path) -> Path:
+    """``flights``: {label: log array}. The first flight's reference is drawn dashed."""
+    fig = plt.figure(figsize=(7, 5.5))
+    ax = fig.add_subplot(projection="3d")
+    first = next(iter(flights.values()))
+    xd, yd, zd = _cols(first, "xd_m", "yd_m", "zd_m")
+    zd = np.maximum(zd, 0.0)
+    ax.plot(xd, yd, zd, "k--", lw=1, label="reference")
+    for label, d in flights.items():
+        x, y, z = _cols(d, "x_m", "y_m", "z_m")
+        ax.plot(x, y, z, lw=1.2, label=label)
+    ax.set_xlabel("x (m, East)")
+    ax.set_ylabel("y (m, North)")
+    ax.set_zlabel("z (m, up)")
+    ax.set_title("Figure-8: path against the reference")
+    ax.legend(loc="upper left")
+    fig.tight_layout()
+    fig.savefig(out, dpi=110)
+    plt.close(fig)
+    return out
+
+
+def errors(flights: dict, out: Path) -> Path:
+    fig, axes = plt.subplots(3, 1, figsize=(8, 7), sharex=True)
+    for label, d in flights.items():
+        t = d[:, COL["t_s"]]
+        for ax, (a, b, name) in zip(axes, (("x_m", "xd_m", "x"), ("y_m", "yd_m", "y"), ("z_m", "zd_m", "z"))):
+            ax.plot(t, d[:, COL[a]] - d[:, COL[b]], lw=1, label=label)
+            ax.set_ylabel(f"e_{name} (m)")
+            ax.grid(True, alpha=0.3)
+    axes[0].set_title("Tracking errors (paper Figs. 5–7)")
+    axes[0].legend(loc="upper right")
+    axes[-1].set_xlabel("t (s)")
+    fig.tight_layout()
+    fig.savefig(out, dpi=110)
+    plt.close(fig)
+    return out
+
+
+def cumulative_indices(flights: dict, out: Path) -> Path:
+    fig, axes = plt.subplots(2, 2, figsize=(9, 6), sharex=True)
+    for label, d in flights.items():
+        t = d[:, COL["t_s"]] - d[0, COL["t_s"]]
+        e = np.stack([d[:, COL["x_m"]] - d[:, COL["xd_m"]], d[:, COL["y_m"]] - d[:, COL["yd_m"]],
+                      d[:, COL["z_m"]] - d[:, COL["zd_m"]]], axis=1)
+        a, s = np.abs(e).sum(axis=1), (e * e).sum(axis=1)
+        dt = np.diff(t, prepend=t[0])
+        mid = lambda f: np.concatenate([[0.0], np.cumsum(0.5 * (f[1:] + f[:-1]) * dt[1:])])  # noqa: E731
+        for ax, (f, name) in zip(axes.ravel(), ((a, "IAE"), (s, "ISE"), (t * a, "ITAE"), (t * s, "ITSE"))):
+            ax.plot(t, mid(f), lw=1.2, label=label)
+            ax.set_title(f"cumulative {name} (x + y + z)")
+            ax.grid(True, alpha=0.3)
+    axes[0, 0].legend(loc="upper left")
+    for ax in axes[1]:
+        ax.set_xlabel("t (s)")
+    fig.tight_layout()
+    fig.savefig(out, dpi=110)
+    plt.close(fig)
+    return out
+
+
+def flight_figures(flights: dict, out_dir: Path) -> list[Path]:
+    out_dir.mkdir(parents=True, exist_ok=True)
+    return [path_3d(flights, out_dir / "path3d.png"), errors(flights, out_dir / "errors.png"),
+            cumulative_indices(flights, out_dir / "indices.png")]
+
+
+def convergence(best_per_iteration: dict, out: Path) -> Path:
+    """{label: [best fitness after each iteration]}."""
+    fig, ax = plt.subplots(figsize=(7, 4))
+    for label, best in best_per_iteration.items():
+        ax.plot(range(1, len(best) + 1), best, marker=".", label=label)
+    ax.set_xlabel("iteration")
+    ax.set_ylabel("best fitness (total IAE)")
+    ax.set_title("PSO convergence")
+    ax.grid(True, alpha=0.3)
+    ax.legend()
+    fig.tight_layout()
+    fig.savefig(out, dpi=110)
+    plt.close(fig)
+    return out

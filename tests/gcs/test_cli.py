@@ -1,0 +1,63 @@
+"""``python -m gcs`` as a user runs it: fly writes a correct summary; upload reports the
+ACK; broken inputs get one line and exit status 2, with nothing sent."""
+from __future__ import annotations
+
+import json
+import subprocess
+import sys
+
+import numpy as np
+import pytest
+
+from quadlib import flightlog
+from tests.pairs import pair
+
+
+def gcs(*args, timeout=300):
+    return subprocess.run([sys.executable, "-m", "gcs", *args], capture_output=True, text=True, timeout=timeout)
+
+
+def test_fly_writes_summary_matching_a_recomputation_from_the_log(tmp_path):
+    out = tmp_path / "run"
+    r = gcs("fly", "missions/figure8.yaml", "--controller", "backstepping", "--out", str(out))
+    assert r.returncode == 0, r.stderr
+    s = json.loads((out / "summary.json").read_text())
+    for key in ("controller", "completed", "crashed", "diverged", "iae", "ise", "itae", "itse", "per_axis",
+                "flight_time_s", "wall_time_s", "gains"):
+        assert key in s
+    assert s["controller"] == "backstepping" and s["completed"] and not s["crashed"] and not s["diverged"]
+    data, _ = flightlog.read(out / "flight.csv")
+    idx = flightlog.log_indices(data)
+    for k in ("iae", "ise", "itae", "itse"):
+        assert s[k] == pytest.approx(idx["total"][k], abs=1e-9)
+        assert s[k] == pytest.approx(sum(s["per_axis"][a][k] for a in "xyz"), abs=1e-9)
+    assert set(s["gains"]) >= {f"BS_A{i}" for i in range(1, 9)} and s["gains"]["BS_A1"] == 8.0
+    assert 27 < s["flight_time_s"] < 33
+    for png in ("path3d.png", "errors.png", "indices.png"):
+        assert (out / png).stat().st_size > 10_000
+    assert "total" in r.stdout and "IAE" in r.stdout
+
+
+def test_fly_with_a_gains_file_flies_those_gains(tmp_path):
+    gains = tmp_path / "g.yaml"
+    gains.write_text(open("fc/gains/pid.yaml").read().replace("P_z: 5.9", "P_z: 4.5"))
+    out = tmp_path / "run"
+    r = gcs("fly", "missions/figure8.yaml", "--controller", "pid", "--gains", str(gains), "--out", str(out))
+    assert r.returncode == 0, r.stderr
+    assert json.loads((out / "summary.json").read_text())["gains"]["PID_Z_P"] == 4.5
+
+
+@pytest.mark.parametrize("args, words", [
+    (("fly", "missions/nope.yaml"), "cannot read"),
+    (("fly", "missions/figure8.yaml", "--controller", "pid", "--gains", "fc/gains/smc.yaml"), "unknown key"),
+])
+def test_bad_inputs_get_one_line_and_status_2(args, words):
+    r = gcs(*args, timeout=60)
+    assert r.returncode == 2 and r.stderr.count("\n") == 1 and words in r.stderr and r.stdout == ""
+
+
+def test_upload_reports_the_mission_ack(tmp_path):
+    with pair(69, tmp_path, connect=False):
+        r = gcs("upload", "missions/figure8.yaml", "--connect", "udpin:127.0.0.1:15240", timeout=60)
+    assert r.returncode == 0, r.stderr
+    assert "MAV_MISSION_ACCEPTED (67 items)" in r.stdout
