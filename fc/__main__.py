@@ -10,6 +10,7 @@ from pathlib import Path
 from fc.autopilot import Autopilot, Options, parse_endpoint
 from fc.param_store import ParamStore
 from quadlib.config import ConfigError
+from quadlib.lifecycle import exit_with_parent
 from quadlib.mission import Home
 from quadlib.params import CONTROLLERS
 from quadlib.vehicle import DEFAULT_VEHICLE, load_vehicle
@@ -27,6 +28,7 @@ def main(argv=None) -> int:
     p.add_argument("--no-default-gcs", action="store_true", help="do not send to 127.0.0.1:14550+10*I")
     p.add_argument("--home", default="43.5867,13.5150,100", metavar="LAT,LON,ALT",
                    help="home: latitude, longitude (deg), altitude AMSL (m)")
+    p.add_argument("--exit-with-parent", action="store_true", help="stop when the launching process dies")
     p.add_argument("--log-dir", default="runs/fc", help="flight logs go to LOG_DIR/instanceI/ (default runs/fc)")
     args = p.parse_args(argv)
     try:
@@ -52,6 +54,8 @@ def main(argv=None) -> int:
 
     signal.signal(signal.SIGTERM, stop)
     signal.signal(signal.SIGINT, stop)
+    if args.exit_with_parent:
+        exit_with_parent(stop)
     print(f"fc: instance {args.instance}, {args.controller}, simulator udp 127.0.0.1:{opt_port(args.instance)}, "
           f"ground stations udp 127.0.0.1:{14550 + 10 * args.instance} (listening on "
           f"{ap.gcs_sock.getsockname()[1]})", file=sys.stderr, flush=True)

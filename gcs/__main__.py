@@ -8,6 +8,7 @@
 from __future__ import annotations
 
 import argparse
+import os
 import sys
 import time
 from datetime import datetime
@@ -15,6 +16,13 @@ from pathlib import Path
 
 from quadlib.config import ConfigError, load_yaml_mapping
 from quadlib.params import CONTROLLERS, gains_file_to_params
+
+
+def _positive_int(text: str) -> int:
+    v = int(text)
+    if v < 1:
+        raise argparse.ArgumentTypeError(f"must be at least 1, got {v}")
+    return v
 
 
 def _gains(controller: str, path: str | None) -> dict:
@@ -108,6 +116,31 @@ def cmd_fly(args) -> int:
     return 0 if summary["completed"] else 1
 
 
+def cmd_tune(args) -> int:
+    from gcs import campaign, missionfile
+    from gcs.pso import PSOConfig
+
+    mission = missionfile.load(args.mission)
+    space = campaign.load_bounds(args.controller, args.bounds)
+    cfg = PSOConfig(particles=args.particles, iterations=args.iterations, inertia=args.inertia,
+                    cognitive=args.cognitive, social=args.social, seed=args.seed)
+    workers = args.workers or os.cpu_count() or 1
+    out = Path(args.out)
+    print(f"tuning {args.controller}: {len(space.keys)} gains, {cfg.particles} particles x {cfg.iterations} "
+          f"iterations = {cfg.particles * cfg.iterations} missions on {workers} pairs, seed {cfg.seed}", flush=True)
+    try:
+        result = campaign.run(args.controller, mission, space, cfg, out, workers, resume=args.resume)
+    except KeyboardInterrupt:
+        print(f"interrupted; finished trials are in {out}/trials.jsonl — continue with --resume", file=sys.stderr)
+        return 130
+    except campaign.CampaignError as exc:
+        print(f"gcs: {exc}", file=sys.stderr)
+        return 1
+    print(f"best total IAE {result['best_fitness']:.6g}; gains in {out}/best.yaml "
+          f"({result['trials_flown_now']} missions flown now)")
+    return 0
+
+
 def main(argv=None) -> int:
     p = argparse.ArgumentParser(prog="python -m gcs", description=__doc__,
                                 formatter_class=argparse.RawDescriptionHelpFormatter)
@@ -137,6 +170,20 @@ def main(argv=None) -> int:
     s.add_argument("--speedup", type=float, default=0.0, help="0 = as fast as possible (default), 1 = real time")
     s.add_argument("--out", help="output folder (default runs/fly-<controller>-<time>)")
     s.set_defaults(func=cmd_fly)
+    s = sub.add_parser("tune", help="PSO tuning campaign (paper section 4)")
+    s.add_argument("--controller", choices=CONTROLLERS, required=True)
+    s.add_argument("--mission", default="missions/figure8.yaml", help="fitness mission (default the figure-8)")
+    s.add_argument("--particles", type=_positive_int, default=10)
+    s.add_argument("--iterations", type=_positive_int, default=50)
+    s.add_argument("--seed", type=int, default=0)
+    s.add_argument("--workers", type=_positive_int, help="parallel pairs (default: one per CPU core)")
+    s.add_argument("--bounds", help="search bounds YAML (default gcs/bounds/<controller>.yaml)")
+    s.add_argument("--inertia", type=float, default=0.6, help="lambda of eq 43 (default 0.6)")
+    s.add_argument("--cognitive", type=float, default=1.8, help="r1 of eq 43 (default 1.8)")
+    s.add_argument("--social", type=float, default=1.8, help="r2 of eq 43 (default 1.8)")
+    s.add_argument("--out", required=True)
+    s.add_argument("--resume", action="store_true", help="continue the campaign in --out")
+    s.set_defaults(func=cmd_tune)
     args = p.parse_args(argv)
     try:
         return args.func(args)

@@ -8,6 +8,7 @@ import socket
 import sys
 
 from quadlib.config import ConfigError
+from quadlib.lifecycle import exit_with_parent
 from quadlib.simlink import sim_port
 from quadlib.vehicle import DEFAULT_VEHICLE, load_vehicle
 from quadlib import frames
@@ -44,6 +45,7 @@ def parse_args(argv):
     p.add_argument("--resend-ms", type=_rate, default=10.0, help="re-send the state after this silence (default 10)")
     p.add_argument("--loss", type=float, default=0.0, help="inject datagram loss in [0, 1) both ways (testing)")
     p.add_argument("--loss-seed", type=int, default=0)
+    p.add_argument("--exit-with-parent", action="store_true", help="stop when the launching process dies")
     args = p.parse_args(argv)
     if not 0.0 <= args.loss < 1.0:
         p.error(f"--loss must be in [0, 1), got {args.loss}")
@@ -78,6 +80,8 @@ def main(argv=None) -> int:
 
     signal.signal(signal.SIGTERM, stop)
     signal.signal(signal.SIGINT, stop)
+    if args.exit_with_parent:
+        exit_with_parent(stop)
     print(f"sitl: instance {args.instance} on udp 127.0.0.1:{port}, physics {args.physics_hz:g} Hz, "
           f"control {args.control_hz:g} Hz", file=sys.stderr, flush=True)
     server.run()

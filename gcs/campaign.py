@@ -1,0 +1,301 @@
+"""PSO tuning campaigns flown as real missions over MAVLink, in parallel, resumable.
+
+Each trial is one full mission on a persistent simulator + flight-controller pair: the
+particle's gains by PARAM_SET (echo checked), vehicle reset, arm, start, touchdown, the
+indices read from the FC's log. Every finished trial is appended to ``trials.jsonl`` and
+fsynced before it counts; ``--resume`` replays the swarm from its seed and takes finished
+trials from the log instead of flying them, so it ends exactly where an uninterrupted run
+would. Gains are flown as the float32 values MAVLink carries, and those are what
+``best.yaml`` records.
+"""
+from __future__ import annotations
+
+import json
+import os
+import queue
+import shutil
+import sys
+import threading
+import time
+from dataclasses import asdict, dataclass
+from pathlib import Path
+
+import numpy as np
+import yaml
+
+from gcs import fly as flying
+from gcs.link import Link, LinkError
+from gcs.missionfile import Mission
+from gcs.processes import Pair, free_instance
+from gcs.pso import PSO, PSOConfig
+from quadlib.config import ConfigError, load_yaml_mapping
+from quadlib.params import BY_NAME, controller_params
+from quadlib.simlink import f32
+
+BOUNDS_DIR = Path(__file__).resolve().parent / "bounds"
+PENALTY = 1000.0          # added to the IAE flown so far when a flight does not complete
+TRIAL_RETRIES = 3
+CAMPAIGN_FS_TIME_MAX_S = 120.0
+
+
+class CampaignError(RuntimeError):
+    pass
+
+
+@dataclass(frozen=True)
+class Space:
+    """The tuned parameters: gains-file keys, their MAVLink names and bounds."""
+
+    keys: tuple
+    names: tuple
+    lower: tuple
+    upper: tuple
+
+    def params(self, x) -> dict:
+        return {n: f32(float(v)) for n, v in zip(self.names, x)}
+
+
+def load_bounds(controller: str, path: str | Path | None = None) -> Space:
+    path = Path(path) if path else BOUNDS_DIR / f"{controller}.yaml"
+    data = load_yaml_mapping(path)
+    by_key = {p.gains_key: p for p in controller_params(controller) if p.controller == controller}
+    keys, names, lo, hi = [], [], [], []
+    for key, value in data.items():
+        spec = by_key.get(key)
+        if spec is None:
+            raise ConfigError(f"{path}: {key}: not a {controller} gain (tunable: {', '.join(by_key)})")
+        if (not isinstance(value, list) or len(value) != 2
+                or not all(isinstance(v, (int, float)) and not isinstance(v, bool) for v in value)):
+            raise ConfigError(f"{path}: {key}: expected [lower, upper], got {value!r}")
+        a, b = float(value[0]), float(value[1])
+        if not a < b:
+            raise ConfigError(f"{path}: {key}: lower {a:g} must be below upper {b:g}")
+        for v in (a, b):
+            why = spec.check(v)
+            if why:
+                raise ConfigError(f"{path}: {key}: {why}")
+        keys.append(key)
+        names.append(spec.name)
+        lo.append(a)
+        hi.append(b)
+    if not keys:
+        raise ConfigError(f"{path}: no parameters to tune")
+    return Space(tuple(keys), tuple(names), tuple(lo), tuple(hi))
+
+
+def fitness(summary: dict) -> float:
+    """Total IAE of a completed mission; a crash, divergence or early touchdown adds PENALTY."""
+    iae = summary["iae"] if np.isfinite(summary["iae"]) else 0.0
+    return float(iae if summary["completed"] else PENALTY + iae)
+
+
+class Worker:
+    """One persistent pair and its link; restarted when it dies or hangs."""
+
+    lock = threading.Lock()
+    taken: set = set()
+
+    def __init__(self, index: int, controller: str, mission: Mission, log_dir: Path):
+        self.index, self.controller, self.mission, self.log_dir = index, controller, mission, log_dir
+        self.pair = None
+        self.link = None
+
+    def start(self) -> None:
+        with Worker.lock:
+            instance = free_instance(100 + 7 * self.index, Worker.taken)
+            Worker.taken.add(instance)
+        self.pair = Pair(instance, self.controller, self.mission.start_ned, 0.0, self.log_dir / f"w{self.index}",
+                         sim_args=("--exit-with-parent",), fc_args=("--exit-with-parent",)).start()
+        self.link = Link(self.pair.url, timeout_s=20)
+        self.link.set_param("FS_TIME_MAX", CAMPAIGN_FS_TIME_MAX_S)
+
+    def stop(self) -> None:
+        if self.link is not None:
+            self.link.close()
+            self.link = None
+        if self.pair is not None:
+            self.pair.stop()
+            with Worker.lock:
+                Worker.taken.discard(self.pair.instance)
+            self.pair = None
+
+    def fly(self, params: dict, timeout_s: float) -> dict:
+        if self.pair is None or not self.pair.alive():
+            self.stop()
+            self.start()
+        summary, _ = flying.fly(self.link, self.mission, self.controller, params, timeout_s=timeout_s)
+        Path(summary.pop("fc_log")).unlink(missing_ok=True)   # the indices are kept; the bulk is not
+        summary.pop("per_axis")
+        return summary
+
+
+class TrialLog:
+    """Append-only JSON lines, flushed and fsynced per trial."""
+
+    def __init__(self, path: Path):
+        self.path = path
+        self.done: dict = {}
+        if path.exists():
+            for n, line in enumerate(path.read_text().splitlines(), start=1):
+                if not line.strip():
+                    continue
+                try:
+                    rec = json.loads(line)
+                    self.done[(rec["iteration"], rec["particle"])] = rec
+                except (ValueError, KeyError):
+                    if n == len(path.read_text().splitlines()):
+                        break  # a trial cut off mid-write by a kill: fly it again
+                    raise CampaignError(f"{path}: line {n}: not a trial record") from None
+        self._f = path.open("a")
+        self._lock = threading.Lock()
+
+    def append(self, rec: dict) -> None:
+        with self._lock:
+            self._f.write(json.dumps(rec, sort_keys=True) + "\n")
+            self._f.flush()
+            os.fsync(self._f.fileno())
+            self.done[(rec["iteration"], rec["particle"])] = rec
+
+    def close(self) -> None:
+        self._f.close()
+
+
+class Progress:
+    def __init__(self, total: int, already_done: int, stream=sys.stderr):
+        self.total, self.stream, self.t0, self.start = total, stream, time.monotonic(), already_done
+
+    def update(self, done: int, best: float, iteration: int, iterations: int) -> None:
+        el = time.monotonic() - self.t0
+        flown = done - self.start
+        rate = flown / el if el > 0 and flown > 0 else 0.0
+        eta = (self.total - done) / rate if rate else float("nan")
+        bar = "#" * int(30 * done / self.total)
+        eta_s = f"{eta / 60:4.1f} min" if np.isfinite(eta) else "   ?"
+        print(f"\r[{bar:<30}] {done}/{self.total} trials  iteration {iteration}/{iterations}  "
+              f"best {best:.5g}  ETA {eta_s}", end="", file=self.stream, flush=True)
+
+    def close(self) -> None:
+        print(file=self.stream, flush=True)
+
+
+def run(controller: str, mission: Mission, space: Space, cfg: PSOConfig, out: Path, workers: int,
+        resume: bool = False, trial_timeout_s: float = 300.0, progress=True) -> dict:
+    out.mkdir(parents=True, exist_ok=True)
+    spec = {"controller": controller, "mission": mission.source, "space": asdict(space), "pso": asdict(cfg),
+            "penalty": PENALTY}
+    spec_path = out / "campaign.json"
+    if spec_path.exists():
+        if not resume:
+            raise CampaignError(f"{out} already holds a campaign: pass --resume to continue it, or pick a new --out")
+        if json.loads(spec_path.read_text()) != json.loads(json.dumps(spec)):
+            raise CampaignError(f"{out}/campaign.json differs from this campaign's settings: cannot resume it")
+    else:
+        spec_path.write_text(json.dumps(spec, indent=2, sort_keys=True) + "\n")
+    log = TrialLog(out / "trials.jsonl")
+    pso = PSO(space.lower, space.upper, cfg)
+    swarm = pso.start()
+    total = cfg.particles * cfg.iterations
+    bar = Progress(total, len(log.done)) if progress else None
+    pool = [Worker(k, controller, mission, out / "fc-logs") for k in range(workers)]
+    flown = 0
+    try:
+        for it in range(cfg.iterations):
+            params = [space.params(x) for x in swarm.x]
+            for j in range(cfg.particles):
+                rec = log.done.get((it, j))
+                if rec is not None and rec["params"] != params[j]:
+                    raise CampaignError(f"{out}/trials.jsonl: trial ({it}, {j}) was flown with other gains: "
+                                        "the log belongs to another campaign")
+            todo = [j for j in range(cfg.particles) if (it, j) not in log.done]
+            flown += _fly_all(pool, todo, it, params, log, trial_timeout_s,
+                              lambda: bar and bar.update(len(log.done), min(swarm.g_fit, _best(log)),
+                                                         it + 1, cfg.iterations))
+            pso.tell(swarm, [log.done[(it, j)]["fitness"] for j in range(cfg.particles)])
+            if bar:
+                bar.update(len(log.done), swarm.g_fit, it + 1, cfg.iterations)
+        best_rec = min(log.done.values(), key=lambda r: (r["fitness"], r["iteration"], r["particle"]))
+        _fly_best(pool[0], best_rec, out / "best", trial_timeout_s)
+    finally:
+        for w in pool:
+            w.stop()
+        log.close()
+        if bar:
+            bar.close()
+        shutil.rmtree(out / "fc-logs", ignore_errors=True)
+    (out / "best.yaml").write_text(f"# best of {total} trials, total IAE {swarm.g_fit:.17g}\n"
+                                   + yaml.safe_dump(gains_file(controller, best_rec["summary"]["gains"]),
+                                                    sort_keys=False))
+    result = {"controller": controller, "best_fitness": swarm.g_fit, "best_params": space.params(swarm.g),
+              "convergence": swarm.history, "trials": total, "trials_flown_now": flown}
+    (out / "result.json").write_text(json.dumps(result, indent=2) + "\n")
+    from gcs import plots
+    plots.convergence({controller: swarm.history}, out / "convergence.png")
+    return result
+
+
+def gains_file(controller: str, flown: dict) -> dict:
+    """A gains file (as fc/gains/*.yaml) from the parameter values a flight flew."""
+    out: dict = {"controller": controller}
+    outer = {}
+    for spec in controller_params(controller):
+        if spec.gains_key.startswith("outer_loop."):
+            outer[spec.gains_key.split(".", 1)[1]] = float(flown[spec.name])
+        else:
+            out[spec.gains_key] = float(flown[spec.name])
+    out["outer_loop"] = outer
+    return out
+
+
+def _fly_best(worker: Worker, rec: dict, out: Path, timeout_s: float) -> None:
+    """Fly the best trial again for its log and figures; it must score the same."""
+    if worker.pair is None or not worker.pair.alive():
+        worker.stop()
+        worker.start()
+    summary, data = flying.fly(worker.link, worker.mission, worker.controller, rec["summary"]["gains"],
+                               timeout_s=timeout_s)
+    flying.write_outputs(out, summary, data)
+    Path(summary["fc_log"]).unlink(missing_ok=True)
+    if fitness(summary) != rec["fitness"]:
+        raise CampaignError(f"the best trial re-flown scored {fitness(summary)!r}, not {rec['fitness']!r}: "
+                            "flights are not repeating")
+
+
+def _best(log: TrialLog) -> float:
+    return min((r["fitness"] for r in log.done.values()), default=float("inf"))
+
+
+def _fly_all(pool, todo, it, params, log, timeout_s, tick) -> int:
+    """Fly the particles ``todo`` of iteration ``it`` on the pool; each result logged as it lands."""
+    jobs: queue.Queue = queue.Queue()
+    for j in todo:
+        jobs.put(j)
+    errors: list = []
+
+    def work(w: Worker):
+        while not errors:
+            try:
+                j = jobs.get_nowait()
+            except queue.Empty:
+                return
+            for attempt in range(TRIAL_RETRIES + 1):
+                try:
+                    s = w.fly(params[j], timeout_s)
+                    break
+                except (LinkError, RuntimeError, OSError, KeyError, ValueError) as exc:
+                    w.stop()
+                    if attempt == TRIAL_RETRIES:
+                        errors.append(CampaignError(f"trial ({it}, {j}) failed {TRIAL_RETRIES + 1} times; "
+                                                    f"last: {exc}"))
+                        return
+            log.append({"iteration": it, "particle": j, "params": params[j], "fitness": fitness(s),
+                        "summary": s})
+            tick()
+
+    threads = [threading.Thread(target=work, args=(w,), daemon=True) for w in pool[:max(1, len(todo))]]
+    for t in threads:
+        t.start()
+    for t in threads:
+        t.join()
+    if errors:
+        raise errors[0]
+    return len(todo)

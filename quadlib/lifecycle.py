@@ -1,0 +1,18 @@
+"""Process lifetime helpers shared by the simulator and the flight controller."""
+from __future__ import annotations
+
+import os
+import threading
+import time
+
+
+def exit_with_parent(stop, period_s: float = 0.5) -> None:
+    """Call ``stop()`` once the process that started us is gone (we are re-parented),
+    so a killed ground station leaves no orphan simulator or flight controller."""
+    parent = os.getppid()
+
+    def watch():
+        while os.getppid() == parent:
+            time.sleep(period_s)
+        stop()
+    threading.Thread(target=watch, daemon=True, name="exit-with-parent").start()
