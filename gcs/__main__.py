@@ -4,6 +4,8 @@
   export   write a mission as a QGroundControl .plan or a QGC WPL 110 .waypoints file
   upload   upload a mission (.yaml, .plan, .waypoints) to a flight controller
   fly      fly a mission and print IAE, ISE, ITAE, ITSE (launches its own pair by default)
+  tune     PSO tuning campaign: repeated missions on parallel pairs, resumable
+  report   compare finished flights or campaigns (Markdown table, overlaid figures)
 """
 from __future__ import annotations
 
@@ -141,6 +143,15 @@ def cmd_tune(args) -> int:
     return 0
 
 
+def cmd_report(args) -> int:
+    from gcs import report
+
+    out = Path(args.out)
+    print(report.report([Path(p) for p in args.runs], out))
+    print(f"\nreport.md and figures in {out}/")
+    return 0
+
+
 def main(argv=None) -> int:
     p = argparse.ArgumentParser(prog="python -m gcs", description=__doc__,
                                 formatter_class=argparse.RawDescriptionHelpFormatter)
@@ -184,6 +195,10 @@ def main(argv=None) -> int:
     s.add_argument("--out", required=True)
     s.add_argument("--resume", action="store_true", help="continue the campaign in --out")
     s.set_defaults(func=cmd_tune)
+    s = sub.add_parser("report", help="compare finished flights or campaigns")
+    s.add_argument("runs", nargs="+", help="folders of gcs fly (summary.json) or gcs tune (best/)")
+    s.add_argument("--out", default="runs/report")
+    s.set_defaults(func=cmd_report)
     args = p.parse_args(argv)
     try:
         return args.func(args)

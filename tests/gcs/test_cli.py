@@ -17,10 +17,16 @@ def gcs(*args, timeout=300):
     return subprocess.run([sys.executable, "-m", "gcs", *args], capture_output=True, text=True, timeout=timeout)
 
 
-def test_fly_writes_summary_matching_a_recomputation_from_the_log(tmp_path):
-    out = tmp_path / "run"
+@pytest.fixture(scope="module")
+def flown(tmp_path_factory):
+    out = tmp_path_factory.mktemp("fly") / "bs"
     r = gcs("fly", "missions/figure8.yaml", "--controller", "backstepping", "--out", str(out))
     assert r.returncode == 0, r.stderr
+    return out, r
+
+
+def test_fly_writes_summary_matching_a_recomputation_from_the_log(flown):
+    out, r = flown
     s = json.loads((out / "summary.json").read_text())
     for key in ("controller", "completed", "crashed", "diverged", "iae", "ise", "itae", "itse", "per_axis",
                 "flight_time_s", "wall_time_s", "gains"):
@@ -61,3 +67,14 @@ def test_upload_reports_the_mission_ack(tmp_path):
         r = gcs("upload", "missions/figure8.yaml", "--connect", "udpin:127.0.0.1:15240", timeout=60)
     assert r.returncode == 0, r.stderr
     assert "MAV_MISSION_ACCEPTED (67 items)" in r.stdout
+
+
+def test_report_tables_the_four_indices_and_overlays_the_figures(flown, tmp_path):
+    out, _ = flown
+    r = gcs("report", str(out), "--out", str(tmp_path / "rep"), timeout=120)
+    assert r.returncode == 0, r.stderr
+    s = json.loads((out / "summary.json").read_text())
+    md = (tmp_path / "rep" / "report.md").read_text()
+    assert "| IAE | ISE | ITAE | ITSE |" in md and "backstepping" in md
+    assert f"| {s['per_axis']['total']['iae']:.4f} |" in md
+    assert (tmp_path / "rep" / "path3d.png").exists() and (tmp_path / "rep" / "indices.png").exists()
