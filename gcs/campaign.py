@@ -179,7 +179,7 @@ class Progress:
 
 
 def run(controller: str, mission: Mission, space: Space, cfg: PSOConfig, out: Path, workers: int,
-        resume: bool = False, trial_timeout_s: float = 300.0, progress=True) -> dict:
+        resume: bool = False, trial_timeout_s: float = 120.0, progress=True) -> dict:
     out.mkdir(parents=True, exist_ok=True)
     spec = {"controller": controller, "mission": mission.source, "space": asdict(space), "pso": asdict(cfg),
             "penalty": PENALTY}

@@ -106,3 +106,14 @@ def test_ground_station_lost_mid_mission_lets_the_mission_continue(tmp_path):
         rep = link.wait_report(120)
         assert any("GCS link lost: mission continues" in t for t in link.texts)
         assert rep.outcome_text == "landed at the end of the mission"
+
+
+def test_ctrl_type_switches_the_law_for_the_next_flight_without_a_restart(tmp_path):
+    with pair(70, tmp_path) as (link, _, _):
+        _, _, meta = fly(link, hop_items())
+        assert meta["controller"] == "smc"
+        link.set_param("CTRL_TYPE", 1)
+        link.reset_vehicle()
+        _, data, meta = fly(link, hop_items())
+    assert meta["controller"] == "backstepping" and meta["gains"]["alpha1"] == 8.0
+    assert np.array_equal(data, in_process(hop_items(), "backstepping"))
