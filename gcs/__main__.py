@@ -6,6 +6,7 @@
   fly      fly a mission and print IAE, ISE, ITAE, ITSE (launches its own pair by default)
   tune     PSO tuning campaign: repeated missions on parallel pairs, resumable
   report   compare finished flights or campaigns (Markdown table, overlaid figures)
+  bench    measure the loop: in-process vs full system, campaign throughput, step costs
 """
 from __future__ import annotations
 
@@ -152,6 +153,21 @@ def cmd_report(args) -> int:
     return 0
 
 
+def cmd_bench(args) -> int:
+    from gcs import bench, missionfile
+
+    mission = missionfile.load(args.mission)
+    try:
+        r = bench.run(mission, args.controller, args.repeat, args.campaign_missions, args.workers, Path(args.out))
+    except bench.BenchError as exc:
+        print(f"gcs: benchmark failed: {exc}", file=sys.stderr)
+        return 1
+    print(bench.table(r))
+    if args.json:
+        bench.write_json(r, Path(args.json))
+    return 0
+
+
 def main(argv=None) -> int:
     p = argparse.ArgumentParser(prog="python -m gcs", description=__doc__,
                                 formatter_class=argparse.RawDescriptionHelpFormatter)
@@ -199,6 +215,15 @@ def main(argv=None) -> int:
     s.add_argument("runs", nargs="+", help="folders of gcs fly (summary.json) or gcs tune (best/)")
     s.add_argument("--out", default="runs/report")
     s.set_defaults(func=cmd_report)
+    s = sub.add_parser("bench", help="measure the lockstep loop: in-process vs full system, campaign throughput")
+    s.add_argument("--mission", default="missions/figure8.yaml")
+    s.add_argument("--controller", choices=CONTROLLERS, default="smc")
+    s.add_argument("--repeat", type=_positive_int, default=3)
+    s.add_argument("--campaign-missions", type=_positive_int, default=6, help="missions per worker (default 6)")
+    s.add_argument("--workers", type=_positive_int, help="parallel pairs (default: one per core)")
+    s.add_argument("--json", help="also write the figures as JSON")
+    s.add_argument("--out", default="runs/bench")
+    s.set_defaults(func=cmd_bench)
     args = p.parse_args(argv)
     try:
         return args.func(args)

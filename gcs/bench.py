@@ -1,0 +1,198 @@
+"""``gcs bench``: what the lockstep loop costs, measured against its own limit.
+
+1. the in-process loop (harness.fly_mission: same dynamics, same FC flight core, same
+   rates, no sockets, no MAVLink) flying the mission;
+2. the full system (sitl + fc processes, lockstep over UDP, this GCS driving the
+   mission), flight wall time and, apart, the start-up cost of the processes;
+3. their ratio; 4. campaign throughput with 1 worker and with one per core;
+5. where a control step's time goes. Every figure is the median of the repetitions with
+min and max. The two flights must give bit-identical logs, or the benchmark fails.
+"""
+from __future__ import annotations
+
+import json
+import os
+import statistics
+import threading
+import time
+from pathlib import Path
+
+import numpy as np
+
+from gcs import fly as flying
+from gcs.link import Link
+from gcs.missionfile import Mission
+from gcs.processes import Pair, free_instance
+from quadlib import flightlog
+
+
+class BenchError(RuntimeError):
+    pass
+
+
+def stats(values) -> dict:
+    return {"median": statistics.median(values), "min": min(values), "max": max(values), "n": len(values)}
+
+
+def in_process(mission: Mission, controller: str):
+    from fc.param_store import ParamStore
+    from harness.closed_loop import fly_mission
+    from quadlib.vehicle import load_vehicle
+
+    v = load_vehicle()
+    t0 = time.perf_counter()
+    f = fly_mission(v, v, ParamStore(controller), mission.items, mission.home,
+                    start_position_m=(*mission.start_m, 0.0))
+    return time.perf_counter() - t0, np.asarray(f.rows, dtype=float)
+
+
+def step_breakdown(mission: Mission, controller: str, steps: int = 2000) -> dict:
+    """Per control step, µs: physics, FC flight core, and the MAVLink codec of both links."""
+    from fc.flight import Flight
+    from fc.executor import mission_plan
+    from fc.param_store import ParamStore
+    from fc.control import ControlModel
+    from quadlib import frames, simlink
+    from quadlib.vehicle import load_vehicle
+    from sitl import telemetry
+    from sitl.world import SimVehicle
+
+    v = load_vehicle()
+    store = ParamStore(controller)
+    sim = SimVehicle(v, start_position_m=(*mission.start_m, 0.0))
+    rng = telemetry.noise_generator(sim)
+    ctl = store.make_controller(ControlModel.from_params(v), 0.004)
+    s = telemetry.sample(sim, 0, rng)
+    flight = Flight(ctl, mission_plan(mission.items, mission.home, frames.pos_ned_to_enu(*s.pos_ned_m),
+                                      store.speeds()), store.limits(), 0)
+    sim_mav, fc_mav = simlink.new_mavlink(1, 25), simlink.new_mavlink(1, 1)
+    t_phys = t_ctl = t_codec = 0.0
+    pc = time.perf_counter
+    for k in range(steps):
+        a = pc()
+        data = simlink.encode_sample(sim_mav, s)
+        msgs, _ = simlink.parse_datagram(fc_mav, data)
+        s2 = simlink.decode_sample(msgs[0], msgs[1].landed_state)
+        b = pc()
+        controls = flight.step(s2)
+        c = pc()
+        back = simlink.encode_controls(fc_mav, s2.time_usec, controls)
+        m, _ = simlink.parse_datagram(sim_mav, back)
+        cmd = m[0].controls[:4]
+        d = pc()
+        sim.advance(telemetry.rotor_command(sim, cmd), 0.004)
+        s = telemetry.sample(sim, (k + 1) * 4000, rng)
+        e = pc()
+        t_codec += (b - a) + (d - c)
+        t_ctl += c - b
+        t_phys += e - d
+        if flight.outcome is not None:
+            steps = k + 1
+            break
+    return {"physics_us": 1e6 * t_phys / steps, "control_us": 1e6 * t_ctl / steps,
+            "mavlink_codec_us": 1e6 * t_codec / steps}
+
+
+def full_system(mission: Mission, controller: str, repeat: int, out: Path):
+    instance = free_instance(300)
+    t0 = time.perf_counter()
+    pair = Pair(instance, controller, mission.start_ned, 0.0, out / "fc-logs").start()
+    try:
+        link = Link(pair.url, timeout_s=30)
+        startup = time.perf_counter() - t0
+        walls, logs = [], []
+        for _ in range(repeat):
+            summary, data = flying.fly(link, mission, controller)
+            walls.append(summary["wall_time_s"])
+            logs.append(data)
+        link.close()
+    finally:
+        pair.stop()
+    return startup, walls, logs
+
+
+def campaign_throughput(mission: Mission, controller: str, workers: int, missions: int, out: Path) -> float:
+    """Missions per minute once the pairs are up, ``workers`` pairs in parallel."""
+    from gcs.campaign import Worker
+
+    pool = [Worker(100 + k, controller, mission, out / "fc-logs") for k in range(workers)]
+    try:
+        for w in pool:
+            w.start()
+        left = list(range(missions))
+        lock = threading.Lock()
+
+        def work(w):
+            while True:
+                with lock:
+                    if not left:
+                        return
+                    left.pop()
+                w.fly({}, 300.0)
+        t0 = time.perf_counter()
+        threads = [threading.Thread(target=work, args=(w,)) for w in pool]
+        for t in threads:
+            t.start()
+        for t in threads:
+            t.join()
+        return 60.0 * missions / (time.perf_counter() - t0)
+    finally:
+        for w in pool:
+            w.stop()
+
+
+def run(mission: Mission, controller: str = "smc", repeat: int = 3, campaign_missions: int = 8,
+        workers: int | None = None, out: Path = Path("runs/bench")) -> dict:
+    out.mkdir(parents=True, exist_ok=True)
+    workers = workers or os.cpu_count() or 1
+    ip = [in_process(mission, controller) for _ in range(repeat)]
+    ip_walls = [w for w, _ in ip]
+    startup, fs_walls, fs_logs = full_system(mission, controller, repeat, out)
+    ref = ip[0][1]
+    for log in fs_logs + [d for _, d in ip]:
+        if not np.array_equal(log, ref):
+            raise BenchError("the full system and the in-process loop did not fly bit-identical logs")
+    flight_s = float(ref[-1, 0])
+    idx = flightlog.log_indices(ref)["total"]
+    one = [campaign_throughput(mission, controller, 1, campaign_missions, out)]
+    many = [campaign_throughput(mission, controller, workers, campaign_missions * workers, out)]
+    step = step_breakdown(mission, controller)
+    fs_step_us = 1e6 * statistics.median(fs_walls) / len(ref)
+    step["socket_and_scheduling_us"] = fs_step_us - sum(step.values())
+    step["full_system_step_us"] = fs_step_us
+    result = {
+        "mission": mission.source, "controller": controller, "flight_time_s": flight_s, "control_steps": len(ref),
+        "indices": idx, "bit_identical": True,
+        "in_process": {"wall_s": stats(ip_walls), "rtf": stats([flight_s / w for w in ip_walls])},
+        "full_system": {"wall_s": stats(fs_walls), "rtf": stats([flight_s / w for w in fs_walls]),
+                        "startup_s": startup},
+        "ratio_full_to_in_process": statistics.median(fs_walls) / statistics.median(ip_walls),
+        "campaign": {"workers": workers, "missions_per_min_1": one[0], "missions_per_min_n": many[0],
+                     "parallel_efficiency": many[0] / (workers * one[0]),
+                     "paper_campaign_500_min": 500.0 / many[0]},
+        "step_breakdown_us": step,
+    }
+    return result
+
+
+def table(r: dict) -> str:
+    ip, fs, c = r["in_process"], r["full_system"], r["campaign"]
+    f = lambda s, fmt="{:.3f}": f"{fmt.format(s['median'])} ({fmt.format(s['min'])}–{fmt.format(s['max'])})"  # noqa: E731
+    lines = [
+        f"mission {r['mission']}, {r['controller']}, {r['flight_time_s']:.2f} s simulated, {r['control_steps']} control steps",
+        f"{'in-process loop':<34} wall {f(ip['wall_s'])} s   real-time factor {f(ip['rtf'], '{:.1f}')}",
+        f"{'full system (2 processes, UDP)':<34} wall {f(fs['wall_s'])} s   real-time factor {f(fs['rtf'], '{:.1f}')}",
+        f"{'  process start-up (once)':<34} {fs['startup_s']:.3f} s",
+        f"{'full / in-process':<34} {r['ratio_full_to_in_process']:.2f}",
+        f"{'campaign, 1 worker':<34} {c['missions_per_min_1']:.1f} missions/min",
+        f"{'campaign, ' + str(c['workers']) + ' workers':<34} {c['missions_per_min_n']:.1f} missions/min   "
+        f"parallel efficiency {c['parallel_efficiency']:.2f}",
+        f"{'  500 missions (paper campaign)':<34} {c['paper_campaign_500_min']:.1f} min",
+        "per control step (µs): " + ", ".join(f"{k.replace('_us', '')} {v:.1f}" for k, v in r["step_breakdown_us"].items()),
+        f"bit-identical logs: yes; total IAE {r['indices']['iae']:.6f}",
+    ]
+    return "\n".join(lines)
+
+
+def write_json(r: dict, path: Path) -> None:
+    Path(path).write_text(json.dumps(r, indent=2) + "\n")
