@@ -30,6 +30,7 @@ from fc.mission_server import MissionServer
 from fc.param_store import ParamStore
 from fc import telemetry
 from quadlib import flightlog, frames, simlink
+from quadlib.spin import recv_spinning
 from quadlib import mission as M
 from quadlib.params import BY_NAME, INT32, PARAMS
 from quadlib.vehicle import VehicleParams
@@ -146,6 +147,12 @@ class Autopilot:
             self.tele.run_due(self, now)
             self.missions.poll(now)
             self._failsafes(now)
+            if self.flight is not None:  # lockstep: the next state is due within microseconds
+                got = recv_spinning(self.sim_sock)
+                if got is not None:
+                    self._on_sim(*got)
+                    self._drain(self.gcs_sock, self._on_gcs)
+                    continue
             wait = max(0.0, min(self.tele.next_due() - now, 0.02))
             ready, _, _ = select.select([self.sim_sock, self.gcs_sock], [], [], wait)
             if self.sim_sock in ready:

@@ -41,6 +41,7 @@ class Link:
         self._chunks: dict = {}
         self._last_hb_sent = 0.0
         self.quiet = False   # True: send no heartbeats (to play a lost ground station)
+        self._healthy_at = -1e9
         hb = self.wait(lambda m: m.get_type() == "HEARTBEAT" and m.autopilot != mav.MAV_AUTOPILOT_INVALID
                        and m.get_srcComponent() == mav.MAV_COMP_ID_AUTOPILOT1, timeout_s)
         if hb is None:
@@ -60,6 +61,9 @@ class Link:
             self._on_text(msg)
         elif msg.get_type() == "HEARTBEAT" and msg.get_srcComponent() == mav.MAV_COMP_ID_AUTOPILOT1:
             self.heartbeat = msg
+        elif msg.get_type() == "SYS_STATUS":
+            self._healthy_at = (time.monotonic() if msg.onboard_control_sensors_health
+                                & mav.MAV_SYS_STATUS_SENSOR_3D_GYRO else -1e9)
         now = time.monotonic()
         if not self.quiet and now - self._last_hb_sent > 1.0:
             self._last_hb_sent = now
@@ -177,12 +181,23 @@ class Link:
         return items
 
     # -- flights --------------------------------------------------------------------
+    def wait_ready(self, timeout_s: float = 30.0) -> None:
+        """Until SYS_STATUS reports healthy sensors: the FC hears its simulator."""
+        if time.monotonic() - self._healthy_at < 1.5:
+            return
+        ok = self.wait(lambda x: x.get_type() == "SYS_STATUS" and time.monotonic() - self._healthy_at < 1.5,
+                       timeout_s)
+        if ok is None:
+            raise LinkError(f"the flight controller reported no healthy simulator link within {timeout_s:g} s")
+
     def reset_vehicle(self) -> None:
+        self.wait_ready()
         self.require(mav.MAV_CMD_PREFLIGHT_REBOOT_SHUTDOWN, 1, what="vehicle reset", timeout_s=5.0)
 
     def fly_mission(self, timeout_s: float = 600.0) -> FlightReport:
         """Arm, start the uploaded mission, wait for the end-of-flight report."""
         self.texts.clear()
+        self.wait_ready()
         self.require(mav.MAV_CMD_COMPONENT_ARM_DISARM, 1, what="arming")
         self.require(mav.MAV_CMD_MISSION_START, 0, 0, what="mission start")
         return self.wait_report(timeout_s)

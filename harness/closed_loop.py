@@ -74,7 +74,7 @@ def fly(vehicle: VehicleParams, controller: Controller, reference: Callable[[flo
         result = control_step(controller, telemetry.sample(sim, t_us, rng), ref, memory, controls)
         memory, controls = result.output.memory, result.controls
         rows_t.append(t)
-        rows_pos.append(sim.x[0:3])
+        rows_pos.append(tuple(sim.x[0:3]))
         rows_ref.append(ref.pos_m)
         rows_eul.append(frames.euler_zyx_from_quat(*sim.x[6:10]))
         rows_U.append(result.output.U)

@@ -167,7 +167,7 @@ def rk4_step(body: RigidBody, x, omega_cmd, h: float, wind_world=(0.0, 0.0, 0.0)
     k4 = derivative(body, x4, omega_cmd, wind_world)
     h6 = h / 6.0
     out = [xi + h6 * (a + 2.0 * b + 2.0 * c + d) for xi, a, b, c, d in zip(x, k1, k2, k3, k4)]
-    n = 1.0 / math.sqrt(out[6] ** 2 + out[7] ** 2 + out[8] ** 2 + out[9] ** 2)
+    n = 1.0 / math.sqrt(out[6] * out[6] + out[7] * out[7] + out[8] * out[8] + out[9] * out[9])
     out[6] *= n; out[7] *= n; out[8] *= n; out[9] *= n
     return out
 

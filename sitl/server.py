@@ -10,6 +10,7 @@ from __future__ import annotations
 
 import math
 import random
+import select
 import socket
 import sys
 import time
@@ -17,6 +18,7 @@ from collections import Counter
 from dataclasses import dataclass
 
 from quadlib import simlink
+from quadlib.spin import recv_spinning
 from sitl import telemetry
 from sitl.world import Contact, SimVehicle
 
@@ -162,7 +164,7 @@ class LockstepServer:
     # --- the loop ------------------------------------------------------------------
     def run(self, max_wall_s: float | None = None) -> None:
         """Serve until ``running`` is cleared (signal) or ``max_wall_s`` passes."""
-        self.sock.settimeout(self.opt.resend_s)
+        self.sock.setblocking(False)
         start = time.monotonic()
         next_hb = start
         while self.running:
@@ -172,16 +174,18 @@ class LockstepServer:
             if now >= next_hb:
                 self._heartbeat()
                 next_hb = now + HEARTBEAT_PERIOD_S
-            try:
-                data, addr = self.sock.recvfrom(65536)
-            except socket.timeout:
-                if self.peer is not None:
-                    self.counts["resent"] += 1
-                    self._send_state()
-                continue
-            except OSError as exc:  # e.g. ICMP port unreachable surfaced on Linux
-                self.counts["socket_error"] += 1
-                if exc.errno is None:
-                    raise
-                continue
-            self.handle_datagram(data, addr)
+            got = recv_spinning(self.sock) if self.peer is not None else None
+            if got is None:
+                if not select.select([self.sock], [], [], self.opt.resend_s)[0]:
+                    if self.peer is not None:
+                        self.counts["resent"] += 1
+                        self._send_state()
+                    continue
+                try:
+                    got = self.sock.recvfrom(65536)
+                except BlockingIOError:
+                    continue
+                except OSError:  # e.g. ICMP port unreachable from a peer that went away
+                    self.counts["socket_error"] += 1
+                    continue
+            self.handle_datagram(*got)

@@ -15,7 +15,7 @@ import numpy as np
 
 from quadlib import frames
 from quadlib.vehicle import VehicleParams
-from sitl import dynamics
+from sitl import dynamics, kernel
 from sitl.dynamics import RigidBody
 
 
@@ -29,7 +29,8 @@ class Contact(enum.Enum):
 
 @dataclass
 class SimVehicle:
-    """The true vehicle. ``x`` is the 17-state vector of sitl.dynamics."""
+    """The true vehicle. ``x`` is the 17-state vector of sitl.dynamics, a float64 array,
+    advanced by the compiled RK4 step (sitl.kernel: the same bits as dynamics.rk4_step)."""
 
     params: VehicleParams
     start_position_m: tuple = (0.0, 0.0, 0.0)
@@ -45,13 +46,15 @@ class SimVehicle:
         if not (self.physics_hz > 0 and math.isfinite(self.physics_hz)):
             raise ValueError(f"physics rate must be a positive number of Hz, got {self.physics_hz!r}")
         self.body = RigidBody.from_params(self.params)
+        self._k = kernel.body_constants(self.body)
         dist = self.params.disturbances
         self._wind_world = frames.pos_ned_to_enu(*dist.wind_ned_m_s)
+        self._still_air = np.array(self._wind_world, dtype=float)
         self.reset()
 
     def reset(self) -> None:
         """Back to the initial state, bit for bit: at rest, level, rotors stopped."""
-        self.x = dynamics.initial_state(self.start_position_m, self.start_yaw_rad)
+        self.x = np.array(dynamics.initial_state(self.start_position_m, self.start_yaw_rad))
         self.contact = Contact.LANDED if self.x[2] <= 0.0 else Contact.AIRBORNE
         if self.x[2] < 0.0:
             self.x[2] = 0.0
@@ -72,7 +75,7 @@ class SimVehicle:
         """Hold ``omega_cmd`` (rad/s, rotors 1..4) for ``duration_s`` of simulated time."""
         n = max(1, round(duration_s * self.physics_hz))
         h = duration_s / n
-        cmd = self.saturate(omega_cmd)
+        cmd = np.array(self.saturate(omega_cmd))
         if self.body.tau_motor_s <= 0.0:
             self.x[13:17] = cmd
         for _ in range(n):
@@ -89,9 +92,9 @@ class SimVehicle:
             else:
                 if self.body.tau_motor_s > 0.0:  # rotors spin up on the ground
                     a = math.exp(-h / self.body.tau_motor_s)
-                    self.x[13:17] = [c + (o - c) * a for c, o in zip(cmd, self.x[13:17])]
+                    self.x[13:17] = cmd + (self.x[13:17] - cmd) * a
                 return
-        self.x = dynamics.rk4_step(self.body, self.x, cmd, h, wind)
+        kernel.rk4_step(self.x, cmd, h, self._k, wind)
         if self.x[2] < 0.0:
             self._touch_ground()
 
@@ -118,9 +121,11 @@ class SimVehicle:
         self.contact = Contact.LANDED
         self.touchdowns += 1
 
-    def _wind(self, h: float) -> tuple:
+    def _wind(self, h: float) -> np.ndarray:
         """Constant wind plus first-order Gauss–Markov gusts, world frame (z up), m/s."""
         dist = self.params.disturbances
+        if dist.gust_std_m_s <= 0.0:
+            return self._still_air
         if dist.gust_std_m_s > 0.0:
             a = math.exp(-h / dist.gust_time_constant_s)
             kick = dist.gust_std_m_s * math.sqrt(1.0 - a * a)
@@ -128,4 +133,4 @@ class SimVehicle:
             self.gust_world_m_s = tuple(a * g + kick * float(k) for g, k in zip(self.gust_world_m_s, n))
         w = self._wind_world
         g = self.gust_world_m_s
-        return (w[0] + g[0], w[1] + g[1], w[2] + g[2])
+        return np.array((w[0] + g[0], w[1] + g[1], w[2] + g[2]))

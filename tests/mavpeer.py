@@ -88,7 +88,10 @@ class Peer:
         sample = first if first is not None else self.connect()
         samples = [sample]
         answer = None
+        deadline = time.monotonic() + 60
         while len(samples) <= steps:
+            if time.monotonic() > deadline:
+                raise TimeoutError(f"lockstep stalled after {len(samples)} states")
             if answer is None or sample.time_usec > answer[0]:
                 k = len(samples) - 1
                 answer = (sample.time_usec, simlink.encode_controls(self.mav, sample.time_usec, script(k, sample)))

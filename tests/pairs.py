@@ -37,6 +37,7 @@ def pair(instance: int, tmp_path, sim_args=(), fc_args=(), connect=True):
     try:
         if connect:
             link = Link(f"udpin:127.0.0.1:{14550 + 10 * instance}", timeout_s=20)
+            link.wait_ready()
         yield link, sim, fc
     finally:
         if link is not None:

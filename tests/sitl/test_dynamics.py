@@ -38,7 +38,7 @@ def test_free_fall_from_ten_metres_follows_the_parabola_until_impact():
     assert v.impact_speed_m_s == pytest.approx(G * t_hit, rel=1e-3)
     frozen = list(v.x)
     v.advance((HOVER * 1.4,) * 4, 1.0)
-    assert v.x[0:13] == frozen[0:13]
+    assert list(v.x[0:13]) == frozen[0:13]
 
 
 @pytest.mark.parametrize("rotor, axis, sign", [
@@ -192,3 +192,21 @@ def test_torque_free_body_with_cog_offset_and_products_keeps_its_invariants():
     assert e1 == pytest.approx(e0, rel=1e-9)
     assert np.allclose(p1, p0, rtol=0, atol=1e-10)
     assert np.allclose(h1, h0, rtol=0, atol=1e-9)
+
+
+def test_compiled_rk4_gives_the_plain_python_bits_with_every_term_on():
+    """sitl.kernel (numba) against dynamics.rk4_step: products of inertia, CoG offset, motor
+    lag, linear and quadratic drag in wind, 3 s of tumbling flight — equal to the last bit."""
+    from quadlib.vehicle import Disturbances
+    from sitl import kernel
+
+    p = P.replace(Ixy_kg_m2=4e-4, Ixz_kg_m2=-1e-4, cog_offset_m=(0.01, -0.02, 0.03), motor_time_constant_s=0.03,
+                  disturbances=Disturbances(drag_linear_n_s_m=0.1, drag_quadratic_n_s2_m2=0.05))
+    body = RigidBody.from_params(p)
+    x = dynamics.initial_state((0, 0, 5))
+    x[10:13], x[3:6] = [0.3, -0.2, 0.1], [0.2, 0.1, -0.3]
+    xa, wind, cmd = np.array(x), np.array([0.5, -0.2, 0.1]), np.array([230.0, 220.0, 228.0, 224.0])
+    for _ in range(3000):
+        x = dynamics.rk4_step(body, x, tuple(cmd), 0.001, tuple(wind))
+        kernel.rk4_step(xa, cmd, 0.001, kernel.body_constants(body), wind)
+    assert np.array_equal(np.array(x), xa)

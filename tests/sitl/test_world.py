@@ -19,7 +19,7 @@ def test_vehicle_without_enough_thrust_rests_on_the_ground_exactly(omega):
     v = SimVehicle(P, start_position_m=(3.0, 0.0, 0.0), start_yaw_rad=0.4)
     start = list(v.x[0:13])
     v.advance((omega,) * 4, 5.0)
-    assert v.x[0:13] == start and v.contact is Contact.LANDED
+    assert list(v.x[0:13]) == start and v.contact is Contact.LANDED
 
 
 def test_lifts_off_when_thrust_exceeds_weight():
@@ -34,7 +34,7 @@ def test_gentle_touchdown_is_detected_and_does_not_bounce():
     v = SimVehicle(P, start_position_m=(0.0, 0.0, 0.1))
     v.advance((0.95 * HOVER,) * 4, 2.0)  # sinks at ~0.1 g, touches at under 1 m/s
     assert v.contact is Contact.LANDED and v.touchdowns == 1
-    assert v.x[2] == 0.0 and v.x[3:6] == [0.0, 0.0, 0.0]
+    assert v.x[2] == 0.0 and list(v.x[3:6]) == [0.0, 0.0, 0.0]
     v.advance((0.95 * HOVER,) * 4, 2.0)
     assert v.x[2] == 0.0 and v.touchdowns == 1
 
@@ -82,12 +82,12 @@ def test_gusts_are_seeded_and_have_the_requested_spread():
         for _ in range(200):
             v.advance((HOVER,) * 4, 0.1)
             gusts.append(v.gust_world_m_s)
-        return v.x, np.array(gusts)
+        return v.x.copy(), np.array(gusts)
 
     xa, ga = run(0)
     xb, gb = run(0)
     xc, _ = run(1)
-    assert xa == xb and xa != xc
+    assert np.array_equal(xa, xb) and not np.array_equal(xa, xc)
     assert np.std(ga) == pytest.approx(0.5, rel=0.15)
 
 
@@ -116,4 +116,4 @@ def test_reset_restores_state_and_generators_bit_for_bit():
     first = list(v.x)
     v.reset()
     v.advance((1.1 * HOVER,) * 4, 2.0)
-    assert v.x == first
+    assert list(v.x) == first
