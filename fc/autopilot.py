@@ -29,7 +29,7 @@ from fc.flight import Flight, Outcome
 from fc.mission_server import MissionServer
 from fc.param_store import ParamStore
 from fc import telemetry
-from quadlib import flightlog, frames, simlink
+from quadlib import fastlink, flightlog, frames, simlink
 from quadlib.spin import recv_spinning
 from quadlib import mission as M
 from quadlib.params import BY_NAME, INT32, PARAMS
@@ -172,6 +172,17 @@ class Autopilot:
 
     # -- simulator link --------------------------------------------------------------
     def _on_sim(self, data: bytes, addr) -> None:
+        fast = fastlink.split(data)
+        if fast is not None:  # the hot path: ODOMETRY + EXTENDED_SYS_STATE, no pymavlink
+            odo, landed = None, mav.MAV_LANDED_STATE_UNDEFINED
+            for msgid, f in fast:
+                if msgid == fastlink.ODOMETRY.id:
+                    odo = f
+                elif msgid == fastlink.EXT_STATE.id:
+                    landed = f[1]
+            if odo is not None:
+                self._on_sample(simlink.sample_from_fields(odo, landed))
+            return
         msgs, _ = simlink.parse_datagram(self.sim_mav, data)
         odo = ext = None
         for m in msgs:
@@ -184,11 +195,15 @@ class Autopilot:
                 self.pending_reset["sim_ack"] = m.result
             elif k == "STATUSTEXT":
                 self.text(m.text, m.severity)
-        if odo is None:
-            return
-        s = simlink.decode_sample(odo, ext.landed_state if ext else mav.MAV_LANDED_STATE_UNDEFINED)
+        if odo is not None:
+            self._on_sample(simlink.decode_sample(odo, ext.landed_state if ext else mav.MAV_LANDED_STATE_UNDEFINED))
+
+    def _on_sample(self, s: simlink.VehicleSample) -> None:
         self.last_sim_s = time.monotonic()
+        changed = self.sample is None or self.sample.landed != s.landed
         self.sample = s
+        if changed:  # an event, not only a stream: fast flights stay observable
+            self.tele.send_now(self, mav.MAVLINK_MSG_ID_EXTENDED_SYS_STATE)
         if self.pending_reset and self.pending_reset.get("sim_ack") == 0 and s.time_usec == 0:
             self._finish_reset(mav.MAV_RESULT_ACCEPTED)
         if self.flight is None:

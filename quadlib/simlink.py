@@ -78,32 +78,43 @@ def parse_datagram(mav, data: bytes) -> tuple[list, int]:
     return good, len(msgs) - len(good) + leftover
 
 
-def encode_sample(mav, s: VehicleSample) -> bytes:
-    """ODOMETRY + EXTENDED_SYS_STATE, concatenated in one datagram."""
-    from pymavlink.dialects.v20 import common as mavlink
+_NAN21 = (float("nan"),) * 21
+_LOCAL_NED = 1                  # MAV_FRAME_LOCAL_NED
+_ESTIMATOR_NAIVE = 1            # MAV_ESTIMATOR_TYPE_NAIVE
+ON_GROUND, IN_AIR = 1, 2        # MAV_LANDED_STATE
 
-    nan21 = [float("nan")] * 21
-    odo = mav.odometry_encode(
-        s.time_usec, mavlink.MAV_FRAME_LOCAL_NED, mavlink.MAV_FRAME_LOCAL_NED,
-        *s.pos_ned_m, list(s.q_ned_frd), *s.vel_ned_m_s, *s.rates_frd_rad_s, nan21, nan21,
-        0, mavlink.MAV_ESTIMATOR_TYPE_NAIVE, QUALITY_CRASHED if s.crashed else QUALITY_OK)
-    landed = mavlink.MAV_LANDED_STATE_ON_GROUND if s.landed else mavlink.MAV_LANDED_STATE_IN_AIR
-    ext = mav.extended_sys_state_encode(mavlink.MAV_VTOL_STATE_UNDEFINED, landed)
-    return bytes(odo.pack(mav)) + bytes(ext.pack(mav))
+
+def encode_sample(mav, s: VehicleSample) -> bytes:
+    """ODOMETRY + EXTENDED_SYS_STATE, concatenated in one datagram (quadlib.fastlink)."""
+    from quadlib import fastlink
+
+    odo = fastlink.frame(mav, fastlink.ODOMETRY, s.time_usec, *s.pos_ned_m, *s.q_ned_frd, *s.vel_ned_m_s,
+                         *s.rates_frd_rad_s, *_NAN21, *_NAN21, _LOCAL_NED, _LOCAL_NED, 0, _ESTIMATOR_NAIVE,
+                         QUALITY_CRASHED if s.crashed else QUALITY_OK)
+    ext = fastlink.frame(mav, fastlink.EXT_STATE, 0, ON_GROUND if s.landed else IN_AIR)
+    return odo + ext
+
+
+def sample_from_fields(f, landed_state: int) -> VehicleSample:
+    """The VehicleSample of ODOMETRY fields in wire order (fastlink.split)."""
+    return VehicleSample(time_usec=f[0], pos_ned_m=f[1:4], vel_ned_m_s=f[8:11], q_ned_frd=f[4:8],
+                         rates_frd_rad_s=f[11:14], landed=landed_state == ON_GROUND,
+                         crashed=f[60] == QUALITY_CRASHED)
 
 
 def decode_sample(odometry, landed_state: int) -> VehicleSample:
-    """The VehicleSample an ODOMETRY message (and the landed state beside it) carries."""
-    from pymavlink.dialects.v20 import common as mavlink
-
+    """The VehicleSample an ODOMETRY message (pymavlink) and the landed state beside it carry."""
     o = odometry
     return VehicleSample(time_usec=o.time_usec, pos_ned_m=(o.x, o.y, o.z), vel_ned_m_s=(o.vx, o.vy, o.vz),
                          q_ned_frd=tuple(o.q), rates_frd_rad_s=(o.rollspeed, o.pitchspeed, o.yawspeed),
-                         landed=landed_state == mavlink.MAV_LANDED_STATE_ON_GROUND,
-                         crashed=o.quality == QUALITY_CRASHED)
+                         landed=landed_state == ON_GROUND, crashed=o.quality == QUALITY_CRASHED)
+
+
+_ZEROS12 = (0.0,) * 12
 
 
 def encode_controls(mav, time_usec: int, controls) -> bytes:
     """HIL_ACTUATOR_CONTROLS answering the state stamped ``time_usec``."""
-    padded = list(controls) + [0.0] * (16 - len(controls))
-    return bytes(mav.hil_actuator_controls_encode(time_usec, padded, 0, LOCKSTEP_FLAG).pack(mav))
+    from quadlib import fastlink
+
+    return fastlink.frame(mav, fastlink.HIL_CONTROLS, time_usec, LOCKSTEP_FLAG, *controls, *_ZEROS12, 0)

@@ -17,7 +17,7 @@ import time
 from collections import Counter
 from dataclasses import dataclass
 
-from quadlib import simlink
+from quadlib import fastlink, simlink
 from quadlib.spin import recv_spinning
 from sitl import telemetry
 from sitl.world import Contact, SimVehicle
@@ -109,6 +109,15 @@ class LockstepServer:
         if self.opt.loss and self._loss.random() < self.opt.loss:
             self.counts["dropped_in"] += 1
             return
+        fast = fastlink.split(data)
+        if fast is not None:  # the hot path: actuator controls, no pymavlink
+            for msgid, f in fast:
+                if msgid == fastlink.HIL_CONTROLS.id:
+                    self.peer = addr
+                    self._on_controls(f[0], f[2:6])
+                else:
+                    self.warn("unknown", f"ignored unexpected message id {msgid}")
+            return
         msgs, bad = simlink.parse_datagram(self.mav, data)
         if bad:
             self.warn("malformed", f"ignored a malformed datagram from {addr[0]}:{addr[1]}")
@@ -117,7 +126,7 @@ class LockstepServer:
             if kind in ("HIL_ACTUATOR_CONTROLS", "HEARTBEAT", "COMMAND_LONG"):
                 self.peer = addr  # answer whoever drives us
             if kind == "HIL_ACTUATOR_CONTROLS":
-                self._on_controls(msg)
+                self._on_controls(msg.time_usec, msg.controls[:4])
             elif kind == "COMMAND_LONG":
                 self._on_command(msg)
             elif kind == "HEARTBEAT":
@@ -126,14 +135,14 @@ class LockstepServer:
             else:
                 self.warn("unknown", f"ignored unexpected {kind} message")
 
-    def _on_controls(self, msg) -> None:
-        if msg.time_usec < self.t_us:
+    def _on_controls(self, time_usec: int, controls) -> None:
+        if time_usec < self.t_us:
             self.counts["duplicate"] += 1
             return
-        if msg.time_usec > self.t_us:
-            self.warn("future", f"ignored controls stamped {msg.time_usec} us, ahead of simulated time {self.t_us} us")
+        if time_usec > self.t_us:
+            self.warn("future", f"ignored controls stamped {time_usec} us, ahead of simulated time {self.t_us} us")
             return
-        controls = list(msg.controls[:4])
+        controls = list(controls)
         for i, c in enumerate(controls):
             if not math.isfinite(c):
                 self.warn("nonfinite", "non-finite rotor command treated as 0")
