@@ -267,7 +267,7 @@ class Autopilot:
         self.sub_mode = SUB_LOITER
         self.missions.locked = False
         summary = f.summary()
-        path = self.opt.log_dir / f"instance{self.opt.instance}" / f"flight-{self.flights_flown:04d}.csv"
+        path = self.opt.log_dir / f"instance{self.opt.instance}" / f"flight-{self.flights_flown:04d}.npy"
         meta = {"controller": f.controller.name, "outcome": summary["outcome"], "gains": _gains_dict(f),
                 "control_period_s": f.controller.dt_s, "instance": self.opt.instance}
         flightlog.write(path, f.rows, meta)

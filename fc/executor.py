@@ -104,13 +104,24 @@ def _path(points, seqs, speed, accel) -> Leg | None:
     P = np.array(pts)
     knots = np.concatenate([[0.0], np.cumsum(np.linalg.norm(np.diff(P, axis=0), axis=1))])
     spline = CubicSpline(knots, P, bc_type="not-a-knot" if len(P) > 3 else "natural", axis=0)
-    d1, d2 = spline.derivative(1), spline.derivative(2)
+    # Evaluate the piecewise cubic ourselves (Horner, per axis): scipy's per-call overhead was
+    # a third of a control step. coef[i] = ((c3, c2, c1, c0) per axis) on [knots[i], knots[i+1]].
+    coef = [tuple(tuple(spline.c[k, i, a] for k in range(4)) for a in range(3)) for i in range(len(knots) - 1)]
+    kn = knots.tolist()
     T, prof = _ramp_profile(knots[-1], speed, accel)
 
     def fn(tau):
         s, ds, dds = prof(tau)
-        p, t1, t2 = spline(s), d1(s), d2(s)
-        return tuple(p.tolist()), tuple((t1 * ds).tolist()), tuple((t2 * ds * ds + t1 * dds).tolist())
+        i = min(max(bisect.bisect_right(kn, s) - 1, 0), len(coef) - 1)
+        u = s - kn[i]
+        pos, vel, acc = [], [], []
+        for c3, c2, c1, c0 in coef[i]:
+            t1 = (3.0 * c3 * u + 2.0 * c2) * u + c1
+            t2 = 6.0 * c3 * u + 2.0 * c2
+            pos.append(((c3 * u + c2) * u + c1) * u + c0)
+            vel.append(t1 * ds)
+            acc.append(t2 * ds * ds + t1 * dds)
+        return tuple(pos), tuple(vel), tuple(acc)
 
     def seq(tau):
         s = prof(tau)[0]

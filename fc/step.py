@@ -10,7 +10,7 @@ from dataclasses import dataclass
 from fc.control import Controller, ControlOutput, Reference, mix
 from fc.control.mixer import residual_speed
 from fc.vehicle_state import control_state
-from quadlib.simlink import VehicleSample, f32
+from quadlib.simlink import VehicleSample, f32s
 
 
 @dataclass(frozen=True)
@@ -24,5 +24,5 @@ def control_step(controller: Controller, sample: VehicleSample, ref: Reference, 
                  last_controls=(0.0, 0.0, 0.0, 0.0)) -> StepResult:
     state = control_state(sample, residual_speed(last_controls, controller.model))
     out = controller.update(state, ref, memory)
-    controls = tuple(map(f32, mix(out.U, controller.model)))
+    controls = f32s(mix(out.U, controller.model))
     return StepResult(controls=controls, output=out, state=state)

@@ -52,7 +52,7 @@ def step_breakdown(mission: Mission, controller: str, steps: int = 2000) -> dict
     from fc.executor import mission_plan
     from fc.param_store import ParamStore
     from fc.control import ControlModel
-    from quadlib import frames, simlink
+    from quadlib import fastlink, frames, simlink
     from quadlib.vehicle import load_vehicle
     from sitl import telemetry
     from sitl.world import SimVehicle
@@ -70,15 +70,12 @@ def step_breakdown(mission: Mission, controller: str, steps: int = 2000) -> dict
     pc = time.perf_counter
     for k in range(steps):
         a = pc()
-        data = simlink.encode_sample(sim_mav, s)
-        msgs, _ = simlink.parse_datagram(fc_mav, data)
-        s2 = simlink.decode_sample(msgs[0], msgs[1].landed_state)
+        frames = fastlink.split(simlink.encode_sample(sim_mav, s))
+        s2 = simlink.sample_from_fields(frames[0][1], frames[1][1][1])
         b = pc()
         controls = flight.step(s2)
         c = pc()
-        back = simlink.encode_controls(fc_mav, s2.time_usec, controls)
-        m, _ = simlink.parse_datagram(sim_mav, back)
-        cmd = m[0].controls[:4]
+        cmd = fastlink.split(simlink.encode_controls(fc_mav, s2.time_usec, controls))[0][1][2:6]
         d = pc()
         sim.advance(telemetry.rotor_command(sim, cmd), 0.004)
         s = telemetry.sample(sim, (k + 1) * 4000, rng)

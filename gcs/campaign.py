@@ -99,6 +99,7 @@ class Worker:
         self.index, self.controller, self.mission, self.log_dir = index, controller, mission, log_dir
         self.pair = None
         self.link = None
+        self.uploaded = False
 
     def start(self) -> None:
         with Worker.lock:
@@ -108,6 +109,7 @@ class Worker:
                          sim_args=("--exit-with-parent",), fc_args=("--exit-with-parent",)).start()
         self.link = Link(self.pair.url, timeout_s=20)
         self.link.set_param("FS_TIME_MAX", CAMPAIGN_FS_TIME_MAX_S)
+        self.uploaded = False
 
     def stop(self) -> None:
         if self.link is not None:
@@ -123,8 +125,10 @@ class Worker:
         if self.pair is None or not self.pair.alive():
             self.stop()
             self.start()
-        summary, _ = flying.fly(self.link, self.mission, self.controller, params, timeout_s=timeout_s)
-        Path(summary.pop("fc_log")).unlink(missing_ok=True)   # the indices are kept; the bulk is not
+        summary, _ = flying.fly(self.link, self.mission, self.controller, params, timeout_s=timeout_s,
+                                upload=not self.uploaded)
+        self.uploaded = True
+        _remove_log(summary.pop("fc_log"))   # the indices are kept; the bulk is not
         summary.pop("per_axis")
         return summary
 
@@ -233,6 +237,11 @@ def run(controller: str, mission: Mission, space: Space, cfg: PSOConfig, out: Pa
     return result
 
 
+def _remove_log(path: str) -> None:
+    Path(path).unlink(missing_ok=True)
+    Path(path).with_suffix(".json").unlink(missing_ok=True)
+
+
 def gains_file(controller: str, flown: dict) -> dict:
     """A gains file (as fc/gains/*.yaml) from the parameter values a flight flew."""
     out: dict = {"controller": controller}
@@ -254,7 +263,7 @@ def _fly_best(worker: Worker, rec: dict, out: Path, timeout_s: float) -> None:
     summary, data = flying.fly(worker.link, worker.mission, worker.controller, rec["summary"]["gains"],
                                timeout_s=timeout_s)
     flying.write_outputs(out, summary, data)
-    Path(summary["fc_log"]).unlink(missing_ok=True)
+    _remove_log(summary["fc_log"])
     if fitness(summary) != rec["fitness"]:
         raise CampaignError(f"the best trial re-flown scored {fitness(summary)!r}, not {rec['fitness']!r}: "
                             "flights are not repeating")

@@ -3,7 +3,6 @@ wait for touchdown, and turn the FC's log into a summary, a table and figures.""
 from __future__ import annotations
 
 import json
-import shutil
 import time
 from pathlib import Path
 
@@ -26,14 +25,17 @@ def read_gains(link: Link, controller: str) -> dict:
     return {p.name: values[p.name] for p in controller_params(controller)}
 
 
-def fly(link: Link, mission: Mission, controller: str, gains: dict | None = None, timeout_s: float = 600.0):
-    """Fly ``mission`` once; returns (summary dict, log array)."""
+def fly(link: Link, mission: Mission, controller: str, gains: dict | None = None, timeout_s: float = 600.0,
+        upload: bool = True):
+    """Fly ``mission`` once; returns (summary dict, log array). ``upload=False`` flies the
+    mission the FC already holds (a reset keeps it): campaigns upload once per pair."""
     set_gains(link, controller, gains or {})
     flown = read_gains(link, controller)
     link.reset_vehicle()
-    result = link.upload(mission.items)
-    if result != M.ACCEPTED:
-        raise LinkError(f"mission upload refused: MISSION_ACK {result} ({link.texts[-1] if link.texts else ''})")
+    if upload:
+        result = link.upload(mission.items)
+        if result != M.ACCEPTED:
+            raise LinkError(f"mission upload refused: MISSION_ACK {result} ({link.texts[-1] if link.texts else ''})")
     t0 = time.monotonic()
     report = link.fly_mission(timeout_s=timeout_s)
     wall = time.monotonic() - t0
@@ -50,7 +52,8 @@ def fly(link: Link, mission: Mission, controller: str, gains: dict | None = None
 
 def write_outputs(out: Path, summary: dict, data) -> None:
     out.mkdir(parents=True, exist_ok=True)
-    shutil.copyfile(summary["fc_log"], out / "flight.csv")
+    _, meta = flightlog.read(summary["fc_log"])
+    flightlog.write(out / "flight.csv", data, meta)
     summary = {**summary, "log": str((out / "flight.csv").resolve())}
     (out / "summary.json").write_text(json.dumps(summary, indent=2, sort_keys=True) + "\n")
     from gcs import plots

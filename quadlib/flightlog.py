@@ -1,7 +1,9 @@
-"""The per-flight log the FC writes and the GCS reads: one CSV row per control period.
+"""The per-flight log the FC writes and the GCS reads: one row per control period.
 
-Columns carry units; values are written with 17 significant digits, so indices
-re-computed from the file equal the FC's to the last bit of float64.
+Two encodings of the same table: ``.npy`` (float64 as is, with the metadata in a
+``.json`` beside it), which the FC writes because it costs 2 ms instead of 150; and
+``.csv`` with a '# ' JSON header line and 17 significant digits, which ``gcs fly`` writes
+for people. Either way, indices re-computed from the file equal the FC's to the last bit.
 """
 from __future__ import annotations
 
@@ -21,13 +23,22 @@ COL = {name: i for i, name in enumerate(COLUMNS)}
 
 
 def write(path: Path, rows, meta: dict) -> None:
-    """CSV with a '# ' JSON header line of metadata; written to a temp file, then renamed."""
+    """By suffix: .npy (+ .json metadata) or .csv; written to a temp file, then renamed."""
     path = Path(path)
     path.parent.mkdir(parents=True, exist_ok=True)
+    data = np.asarray(rows, dtype=float).reshape(-1, len(COLUMNS))
+    if path.suffix == ".npy":
+        meta_tmp = path.with_suffix(".json.tmp")
+        meta_tmp.write_text(json.dumps({**meta, "columns": list(COLUMNS)}, sort_keys=True) + "\n")
+        meta_tmp.replace(path.with_suffix(".json"))
+        with open(path.with_suffix(".npy.tmp"), "wb") as f:
+            np.save(f, data)
+        path.with_suffix(".npy.tmp").replace(path)
+        return
     buf = io.StringIO()
     buf.write("# " + json.dumps(meta, sort_keys=True) + "\n")
     buf.write(",".join(COLUMNS) + "\n")
-    np.savetxt(buf, np.asarray(rows, dtype=float).reshape(-1, len(COLUMNS)), fmt="%.17g", delimiter=",")
+    np.savetxt(buf, data, fmt="%.17g", delimiter=",")
     tmp = path.with_suffix(".tmp")
     tmp.write_text(buf.getvalue())
     tmp.replace(path)
@@ -35,6 +46,10 @@ def write(path: Path, rows, meta: dict) -> None:
 
 def read(path: Path) -> tuple[np.ndarray, dict]:
     path = Path(path)
+    if path.suffix == ".npy":
+        meta = json.loads(path.with_suffix(".json").read_text())
+        meta.pop("columns", None)
+        return np.load(path), meta
     with path.open() as f:
         meta = json.loads(f.readline()[2:])
         f.readline()

@@ -38,6 +38,15 @@ def f32(v: float) -> float:
     return _F32.unpack(_F32.pack(v))[0]
 
 
+_F32N = {n: struct.Struct(f"<{n}f") for n in range(1, 17)}
+
+
+def f32s(values) -> tuple:
+    """f32 of each value, in one struct round trip."""
+    st = _F32N[len(values)]
+    return st.unpack(st.pack(*values))
+
+
 @dataclass(frozen=True)
 class VehicleSample:
     """What the simulator reports each control period, already rounded to float32."""

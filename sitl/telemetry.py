@@ -7,7 +7,7 @@ import math
 import numpy as np
 
 from quadlib import frames
-from quadlib.simlink import VehicleSample, f32
+from quadlib.simlink import VehicleSample, f32s
 from sitl.world import Contact, SimVehicle
 
 
@@ -17,7 +17,7 @@ def noise_generator(vehicle: SimVehicle) -> np.random.Generator:
 
 
 def sample(vehicle: SimVehicle, time_usec: int, rng: np.random.Generator | None = None) -> VehicleSample:
-    x = vehicle.x
+    x = vehicle.x.tolist()
     R = frames.rotation_from_quat(*x[6:10])
     u, v, w = x[3], x[4], x[5]
     vel = (R[0] * u + R[1] * v + R[2] * w, R[3] * u + R[4] * v + R[5] * w, R[6] * u + R[7] * v + R[8] * w)
@@ -32,13 +32,10 @@ def sample(vehicle: SimVehicle, time_usec: int, rng: np.random.Generator | None 
         vel = tuple(a + dist.noise_velocity_std_m_s * float(b) for a, b in zip(vel, n[3:6]))
         rates = tuple(a + dist.noise_rate_std_rad_s * float(b) for a, b in zip(rates, n[9:12]))
         q = _perturb(q, [dist.noise_attitude_std_rad * float(b) for b in n[6:9]])
-    pos_ned = frames.pos_enu_to_ned(*pos)
-    vel_ned = frames.pos_enu_to_ned(*vel)
-    q_ned = frames.quat_enu_flu_to_ned_frd(*q)
-    rates_frd = frames.rates_flu_to_frd(*rates)
-    return VehicleSample(time_usec=time_usec,
-                         pos_ned_m=tuple(map(f32, pos_ned)), vel_ned_m_s=tuple(map(f32, vel_ned)),
-                         q_ned_frd=tuple(map(f32, q_ned)), rates_frd_rad_s=tuple(map(f32, rates_frd)),
+    v = f32s((*frames.pos_enu_to_ned(*pos), *frames.pos_enu_to_ned(*vel), *frames.quat_enu_flu_to_ned_frd(*q),
+              *frames.rates_flu_to_frd(*rates)))
+    return VehicleSample(time_usec=time_usec, pos_ned_m=v[0:3], vel_ned_m_s=v[3:6], q_ned_frd=v[6:10],
+                         rates_frd_rad_s=v[10:13],
                          landed=vehicle.contact is not Contact.AIRBORNE,
                          crashed=vehicle.contact is Contact.CRASHED)
 

@@ -19,7 +19,8 @@ class State:
     Omega_rad_s: float = 0.0
 
     def finite(self) -> bool:
-        return all(math.isfinite(v) for v in self.x) and math.isfinite(self.Omega_rad_s)
+        """A sum is non-finite when any term is (or when finite terms overflow: also a fault)."""
+        return math.isfinite(sum(self.x) + self.Omega_rad_s)
 
 
 @dataclass(frozen=True)
@@ -34,9 +35,8 @@ class Reference:
     yaw_acc_rad_s2: float = 0.0
 
     def finite(self) -> bool:
-        vals = (*self.pos_m, *self.vel_m_s, *self.acc_m_s2, self.yaw_rad, self.yaw_rate_rad_s,
-                self.yaw_acc_rad_s2)
-        return all(math.isfinite(v) for v in vals)
+        return math.isfinite(sum(self.pos_m) + sum(self.vel_m_s) + sum(self.acc_m_s2) + self.yaw_rad
+                             + self.yaw_rate_rad_s + self.yaw_acc_rad_s2)
 
 
 @dataclass(frozen=True)
