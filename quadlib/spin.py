@@ -12,7 +12,7 @@ import os
 import socket
 import time
 
-SPIN_S = 0.002
+SPIN_S = float(os.environ.get("QUADTUNE_SPIN_S", "0.0005"))
 
 
 def recv_spinning(sock: socket.socket, spin_s: float = SPIN_S):
