@@ -192,4 +192,5 @@ def table(r: dict) -> str:
 
 
 def write_json(r: dict, path: Path) -> None:
+    Path(path).parent.mkdir(parents=True, exist_ok=True)
     Path(path).write_text(json.dumps(r, indent=2) + "\n")
