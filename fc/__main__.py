@@ -3,16 +3,16 @@ from __future__ import annotations
 
 import argparse
 import math
-import signal
 import sys
 from pathlib import Path
 
 from fc.autopilot import Autopilot, Options, parse_endpoint
 from fc.param_store import ParamStore
 from quadlib.config import ConfigError
-from quadlib.lifecycle import exit_with_parent
+from quadlib.lifecycle import on_stop
 from quadlib.mission import Home
 from quadlib.params import CONTROLLERS
+from quadlib.simlink import sim_port
 from quadlib.vehicle import DEFAULT_VEHICLE, load_vehicle
 
 
@@ -49,23 +49,12 @@ def main(argv=None) -> int:
                   log_dir=Path(args.log_dir), gcs_default=not args.no_default_gcs, control_hz=args.control_hz)
     ap = Autopilot(model, store, opt)
 
-    def stop(*_):
-        ap.running = False
-
-    signal.signal(signal.SIGTERM, stop)
-    signal.signal(signal.SIGINT, stop)
-    if args.exit_with_parent:
-        exit_with_parent(stop)
-    print(f"fc: instance {args.instance}, {args.controller}, simulator udp 127.0.0.1:{opt_port(args.instance)}, "
+    on_stop(lambda: setattr(ap, "running", False), args.exit_with_parent)
+    print(f"fc: instance {args.instance}, {args.controller}, simulator udp 127.0.0.1:{sim_port(args.instance)}, "
           f"ground stations udp 127.0.0.1:{14550 + 10 * args.instance} (listening on "
           f"{ap.gcs_sock.getsockname()[1]})", file=sys.stderr, flush=True)
     ap.run()
     return 0
-
-
-def opt_port(instance: int) -> int:
-    from quadlib.simlink import sim_port
-    return sim_port(instance)
 
 
 if __name__ == "__main__":

@@ -213,6 +213,10 @@ class Autopilot:
             return
         if s.time_usec < self.answered_us:
             return
+        self._answer(s)
+
+    def _answer(self, s: simlink.VehicleSample) -> None:
+        """One lockstep step: commands for state ``s``, sent unless the flight just ended."""
         controls = self.flight.step(s)
         self.answered_us = s.time_usec
         self.answer = simlink.encode_controls(self.sim_mav, s.time_usec, controls)
@@ -246,18 +250,7 @@ class Autopilot:
         self.answer = None
         self.text(f"flight {self.flights_flown + 1} started: {controller.name}, "
                   f"{'mission' if in_mission else MODE_NAMES[self.sub_mode].lower()}")
-        self._on_sim_sample_now()
-
-    def _on_sim_sample_now(self) -> None:
-        """Answer the state we already hold, so the frozen clock starts again at once."""
-        s = self.sample
-        controls = self.flight.step(s)
-        self.answered_us = s.time_usec
-        self.answer = simlink.encode_controls(self.sim_mav, s.time_usec, controls)
-        if self.flight.outcome is not None:
-            self._end_flight()
-        else:
-            self._send_sim(self.answer)
+        self._answer(self.sample)  # the state we hold: the frozen clock starts again at once
 
     def _end_flight(self) -> None:
         f = self.flight

@@ -80,11 +80,10 @@ def cmd_upload(args) -> int:
         result = link.upload(mission.items)
     finally:
         link.close()
-    names = {v: k for k, v in vars(M).items() if isinstance(v, int) and k.isupper() and k in (
-        "ACCEPTED", "ERROR", "UNSUPPORTED_FRAME", "UNSUPPORTED", "NO_SPACE", "INVALID", "INVALID_PARAM1",
-        "INVALID_PARAM2", "INVALID_PARAM5_X", "INVALID_PARAM6_Y", "INVALID_PARAM7", "INVALID_SEQUENCE", "DENIED",
-        "OPERATION_CANCELLED")}
-    print(f"MISSION_ACK: MAV_MISSION_{names.get(result, result)} ({len(mission.items)} items)")
+    from pymavlink.dialects.v20 import common as mav
+
+    entry = mav.enums["MAV_MISSION_RESULT"].get(result)
+    print(f"MISSION_ACK: {entry.name if entry else result} ({len(mission.items)} items)")
     return 0 if result == M.ACCEPTED else 1
 
 

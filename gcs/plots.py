@@ -13,6 +13,13 @@ import numpy as np  # noqa: E402
 from quadlib.flightlog import COL  # noqa: E402
 
 
+def _save(fig, out: Path) -> Path:
+    fig.tight_layout()
+    fig.savefig(out, dpi=110)
+    plt.close(fig)
+    return out
+
+
 def _cols(data, *names):
     return [data[:, COL[n]] for n in names]
 
@@ -33,10 +40,7 @@ def path_3d(flights: dict, out: Path) -> Path:
     ax.set_zlabel("z (m, up)")
     ax.set_title("Figure-8: path against the reference")
     ax.legend(loc="upper left")
-    fig.tight_layout()
-    fig.savefig(out, dpi=110)
-    plt.close(fig)
-    return out
+    return _save(fig, out)
 
 
 def errors(flights: dict, out: Path) -> Path:
@@ -50,10 +54,7 @@ def errors(flights: dict, out: Path) -> Path:
     axes[0].set_title("Tracking errors (paper Figs. 5–7)")
     axes[0].legend(loc="upper right")
     axes[-1].set_xlabel("t (s)")
-    fig.tight_layout()
-    fig.savefig(out, dpi=110)
-    plt.close(fig)
-    return out
+    return _save(fig, out)
 
 
 def cumulative_indices(flights: dict, out: Path) -> Path:
@@ -72,10 +73,7 @@ def cumulative_indices(flights: dict, out: Path) -> Path:
     axes[0, 0].legend(loc="upper left")
     for ax in axes[1]:
         ax.set_xlabel("t (s)")
-    fig.tight_layout()
-    fig.savefig(out, dpi=110)
-    plt.close(fig)
-    return out
+    return _save(fig, out)
 
 
 def flight_figures(flights: dict, out_dir: Path) -> list[Path]:
@@ -94,7 +92,4 @@ def convergence(best_per_iteration: dict, out: Path) -> Path:
     ax.set_title("PSO convergence")
     ax.grid(True, alpha=0.3)
     ax.legend()
-    fig.tight_layout()
-    fig.savefig(out, dpi=110)
-    plt.close(fig)
-    return out
+    return _save(fig, out)

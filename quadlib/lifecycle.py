@@ -2,8 +2,18 @@
 from __future__ import annotations
 
 import os
+import signal
 import threading
 import time
+
+
+def on_stop(stop, with_parent: bool) -> None:
+    """``stop()`` on SIGTERM and SIGINT, and, with ``with_parent``, when our parent dies."""
+    handler = lambda *_: stop()  # noqa: E731
+    signal.signal(signal.SIGTERM, handler)
+    signal.signal(signal.SIGINT, handler)
+    if with_parent:
+        exit_with_parent(stop)
 
 
 def exit_with_parent(stop, period_s: float = 0.5) -> None:

@@ -3,16 +3,16 @@ from __future__ import annotations
 
 import argparse
 import math
-import signal
 import socket
 import sys
 
 from quadlib.config import ConfigError
-from quadlib.lifecycle import exit_with_parent
+from quadlib.lifecycle import on_stop
 from quadlib.simlink import sim_port
 from quadlib.vehicle import DEFAULT_VEHICLE, load_vehicle
 from quadlib import frames
 from sitl.server import LockstepServer, ServerOptions
+from sitl import kernel
 from sitl.world import SimVehicle
 
 
@@ -64,6 +64,7 @@ def main(argv=None) -> int:
     start = frames.pos_ned_to_enu(*args.start_ned)
     yaw = math.pi / 2 - math.radians(args.start_yaw_deg)
     vehicle = SimVehicle(params, start_position_m=start, start_yaw_rad=yaw, physics_hz=args.physics_hz)
+    kernel.warm_up()  # before binding: a peer that reaches us never waits on the compiler
     sock = socket.socket(socket.AF_INET, socket.SOCK_DGRAM)
     port = sim_port(args.instance)
     try:
@@ -75,13 +76,7 @@ def main(argv=None) -> int:
                                                          resend_s=args.resend_ms / 1000.0, loss=args.loss,
                                                          loss_seed=args.loss_seed))
 
-    def stop(*_):
-        server.running = False
-
-    signal.signal(signal.SIGTERM, stop)
-    signal.signal(signal.SIGINT, stop)
-    if args.exit_with_parent:
-        exit_with_parent(stop)
+    on_stop(lambda: setattr(server, "running", False), args.exit_with_parent)
     print(f"sitl: instance {args.instance} on udp 127.0.0.1:{port}, physics {args.physics_hz:g} Hz, "
           f"control {args.control_hz:g} Hz", file=sys.stderr, flush=True)
     server.run()

@@ -124,3 +124,11 @@ def rk4_step(x, cmd, h, k, wind):
         x[i] = x[i] + h6 * (k1[i] + 2.0 * k2[i] + 2.0 * k3[i] + k4[i])
     nrm = 1.0 / math.sqrt(x[6] * x[6] + x[7] * x[7] + x[8] * x[8] + x[9] * x[9])
     x[6] *= nrm; x[7] *= nrm; x[8] *= nrm; x[9] *= nrm
+
+
+def warm_up() -> None:
+    """Compile (or load from numba's cache) before the first real step, so that cost is paid
+    at start-up and never mid-flight, where the FC would take the pause for a lost link."""
+    x = np.zeros(17)
+    x[6] = 1.0
+    rk4_step(x, np.zeros(4), 0.001, np.zeros(N_CONST), np.zeros(3))

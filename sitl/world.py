@@ -126,11 +126,10 @@ class SimVehicle:
         dist = self.params.disturbances
         if dist.gust_std_m_s <= 0.0:
             return self._still_air
-        if dist.gust_std_m_s > 0.0:
-            a = math.exp(-h / dist.gust_time_constant_s)
-            kick = dist.gust_std_m_s * math.sqrt(1.0 - a * a)
-            n = self._gust_rng.standard_normal(3)
-            self.gust_world_m_s = tuple(a * g + kick * float(k) for g, k in zip(self.gust_world_m_s, n))
+        a = math.exp(-h / dist.gust_time_constant_s)
+        kick = dist.gust_std_m_s * math.sqrt(1.0 - a * a)
+        n = self._gust_rng.standard_normal(3)
+        self.gust_world_m_s = tuple(a * g + kick * float(k) for g, k in zip(self.gust_world_m_s, n))
         w = self._wind_world
         g = self.gust_world_m_s
         return np.array((w[0] + g[0], w[1] + g[1], w[2] + g[2]))

@@ -84,9 +84,9 @@ def load_gains(controller: str, path: str | Path | None = None):
         raise ConfigError(f"controller: unknown {controller!r} (choose from {', '.join(GAINS_TYPES)})")
     path = Path(path) if path is not None else GAINS_DIR / f"{controller}.yaml"
     data = load_yaml_mapping(path)
-    data.pop("controller", None) if data.get("controller") == controller else None
-    if "controller" in data:
-        raise ConfigError(f"{path}: controller: file is for {data['controller']!r}, not {controller!r}")
+    named = data.pop("controller", controller)  # campaign best.yaml files name their controller
+    if named != controller:
+        raise ConfigError(f"{path}: controller: file is for {named!r}, not {controller!r}")
     return from_mapping(GAINS_TYPES[controller], data, str(path))
 
 

@@ -6,7 +6,7 @@ from __future__ import annotations
 import time
 
 from mavsdk import ComponentType, Configuration, Mavsdk
-from mavsdk.plugins.action import Action
+from mavsdk.plugins.action import Action, ActionError
 from mavsdk.plugins.mission_raw import MissionItem, MissionRaw, MissionRawResult
 from mavsdk.plugins.telemetry import Telemetry
 
@@ -22,25 +22,49 @@ def test_mavsdk_flies_a_mission_to_landing(tmp_path):
         system = sdk.first_autopilot(20.0)
         assert system is not None
         mission, action, telemetry = MissionRaw(system), Action(system), Telemetry(system)
-        items = [MissionItem(seq=i, frame=it.frame, command=it.command, current=int(i == 0), autocontinue=1,
-                             param1=it.param1, param2=it.param2, param3=it.param3, param4=it.param4,
-                             x=it.wire_int()[0], y=it.wire_int()[1], z=it.z, mission_type=0)
-                 for i, it in enumerate(hop_items())]
-        assert mission.upload_mission(items) == MissionRawResult.SUCCESS
-        back = mission.download_mission()
-        assert [(i.command, i.x, i.y, i.z) for i in back] == [(i.command, i.x, i.y, i.z) for i in items]
-        action.arm()
-        end = time.monotonic() + 3
-        while not telemetry.armed() and time.monotonic() < end:
-            time.sleep(0.05)
-        assert telemetry.armed()
-        assert mission.start_mission() == MissionRawResult.SUCCESS
-        seen_in_air = False
-        end = time.monotonic() + 60
-        while time.monotonic() < end:
-            seen_in_air |= bool(telemetry.in_air())
-            if seen_in_air and not telemetry.armed():
-                break
-            time.sleep(0.05)
-        assert seen_in_air and not telemetry.armed() and not telemetry.in_air()
-        sdk.destroy()
+        try:
+            fly_with(mission, action, telemetry)
+        finally:  # plugins and system must go before the Mavsdk instance, or it aborts
+            del mission, action, telemetry, system
+            sdk.destroy()
+
+
+def wait_until(condition, seconds: float) -> bool:
+    end = time.monotonic() + seconds
+    while not condition() and time.monotonic() < end:
+        time.sleep(0.05)
+    return condition()
+
+
+def arm_when_ready(action, seconds: float = 15.0) -> None:
+    """As a ground station does: the FC refuses until its simulator link is up."""
+    end = time.monotonic() + seconds
+    while True:
+        try:
+            action.arm()
+            return
+        except ActionError:
+            if time.monotonic() > end:
+                raise
+            time.sleep(0.2)
+
+
+def fly_with(mission, action, telemetry):
+    items = [MissionItem(seq=i, frame=it.frame, command=it.command, current=int(i == 0), autocontinue=1,
+                         param1=it.param1, param2=it.param2, param3=it.param3, param4=it.param4,
+                         x=it.wire_int()[0], y=it.wire_int()[1], z=it.z, mission_type=0)
+             for i, it in enumerate(hop_items())]
+    assert mission.upload_mission(items) == MissionRawResult.SUCCESS
+    back = mission.download_mission()
+    assert [(i.command, i.x, i.y, i.z) for i in back] == [(i.command, i.x, i.y, i.z) for i in items]
+    arm_when_ready(action)
+    assert wait_until(telemetry.armed, 3)
+    assert mission.start_mission() == MissionRawResult.SUCCESS
+    seen_in_air = False
+    end = time.monotonic() + 60
+    while time.monotonic() < end:
+        seen_in_air |= bool(telemetry.in_air())
+        if seen_in_air and not telemetry.armed():
+            break
+        time.sleep(0.05)
+    assert seen_in_air and not telemetry.armed() and not telemetry.in_air()
