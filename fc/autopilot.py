@@ -80,7 +80,6 @@ class Autopilot:
         self.sub_mode = SUB_LOITER
         self.sample: simlink.VehicleSample | None = None
         self.flight: Flight | None = None
-        self.last_flight: Flight | None = None
         self.flights_flown = 0
         self.answered_us = -1
         self.answer: bytes | None = None
@@ -254,7 +253,7 @@ class Autopilot:
 
     def _end_flight(self) -> None:
         f = self.flight
-        self.flight, self.last_flight = None, f
+        self.flight = None
         self.flights_flown += 1
         self.armed = False
         self.sub_mode = SUB_LOITER

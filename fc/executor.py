@@ -171,10 +171,6 @@ class Plan:
         seq = leg.seq(tau) if callable(leg.seq) else leg.seq
         return Reference(pos_m=pos, vel_m_s=vel, acc_m_s2=acc), seq, leg.kind
 
-    @property
-    def finished(self):
-        return lambda t: math.isfinite(self.duration_s) and t >= self.duration_s
-
 
 def hold_plan(point) -> Plan:
     return Plan([_hold(point, math.inf, -1)])
