@@ -12,7 +12,7 @@ from quadlib.config import ConfigError
 from quadlib.lifecycle import on_stop
 from quadlib.mission import Home
 from quadlib.params import CONTROLLERS
-from quadlib.simlink import sim_port
+from quadlib.simlink import gcs_port, sim_port
 from quadlib.vehicle import DEFAULT_VEHICLE, load_vehicle
 
 
@@ -51,7 +51,7 @@ def main(argv=None) -> int:
 
     on_stop(lambda: setattr(ap, "running", False), args.exit_with_parent)
     print(f"fc: instance {args.instance}, {args.controller}, simulator udp 127.0.0.1:{sim_port(args.instance)}, "
-          f"ground stations udp 127.0.0.1:{14550 + 10 * args.instance} (listening on "
+          f"ground stations udp 127.0.0.1:{gcs_port(args.instance)} (listening on "
           f"{ap.gcs_sock.getsockname()[1]})", file=sys.stderr, flush=True)
     ap.run()
     return 0

@@ -41,7 +41,6 @@ MODE_NAMES = {SUB_TAKEOFF: "TAKEOFF", SUB_LOITER: "HOLD", SUB_MISSION: "MISSION"
 STANDARD_MODES = {mav.MAV_STANDARD_MODE_POSITION_HOLD: SUB_LOITER, mav.MAV_STANDARD_MODE_MISSION: SUB_MISSION,
                   mav.MAV_STANDARD_MODE_LAND: SUB_LAND, mav.MAV_STANDARD_MODE_TAKEOFF: SUB_TAKEOFF}
 SIM_HEARTBEAT_S = 0.5
-GCS_PORT_BASE = 18570
 
 
 @dataclass
@@ -99,13 +98,13 @@ class Autopilot:
         self.sim_sock.setblocking(False)
         self.gcs_sock = socket.socket(socket.AF_INET, socket.SOCK_DGRAM)
         try:
-            self.gcs_sock.bind(("0.0.0.0", GCS_PORT_BASE + 10 * self.opt.instance))
+            self.gcs_sock.bind(("0.0.0.0", simlink.fc_port(self.opt.instance)))
         except OSError:
             self.gcs_sock.bind(("0.0.0.0", 0))
         self.gcs_sock.setblocking(False)
         self.endpoints: list[tuple] = list(self.opt.outs)
         if self.opt.gcs_default:
-            self.endpoints.insert(0, ("127.0.0.1", 14550 + 10 * self.opt.instance))
+            self.endpoints.insert(0, ("127.0.0.1", simlink.gcs_port(self.opt.instance)))
 
     def send_gcs(self, msg) -> None:
         data = bytes(msg.pack(self.mav))
@@ -236,8 +235,7 @@ class Autopilot:
 
     # -- flights -------------------------------------------------------------------
     def _position(self) -> tuple:
-        e, n, u = frames.pos_ned_to_enu(*self.sample.pos_ned_m)
-        return (e, n, u)
+        return frames.pos_ned_to_enu(*self.sample.pos_ned_m)
 
     def _start_flight(self, plan, in_mission: bool) -> None:
         dt = 1.0 / self.opt.control_hz

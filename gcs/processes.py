@@ -10,12 +10,14 @@ import time
 from dataclasses import dataclass, field
 from pathlib import Path
 
-SIM_PORT_BASE, GCS_PORT_BASE, FC_PORT_BASE = 9002, 14550, 18570
+from quadlib.simlink import fc_port, gcs_port, sim_port
+
 MAX_INSTANCE = 4000
 
 
 def ports(instance: int) -> tuple[int, int, int]:
-    return SIM_PORT_BASE + 10 * instance, GCS_PORT_BASE + 10 * instance, FC_PORT_BASE + 10 * instance
+    """(simulator, ground-station, FC-listen) UDP ports of one instance."""
+    return sim_port(instance), gcs_port(instance), fc_port(instance)
 
 
 def _free(port: int) -> bool:

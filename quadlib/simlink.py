@@ -25,9 +25,23 @@ QUALITY_OK = 100
 QUALITY_CRASHED = -1
 
 
+GCS_PORT_BASE = 14550         # where the FC sends to ground stations
+FC_PORT_BASE = 18570          # where the FC listens for them
+
+
 def sim_port(instance: int) -> int:
     """UDP port the simulator of ``--instance I`` binds on 127.0.0.1."""
     return SIM_PORT_BASE + 10 * instance
+
+
+def gcs_port(instance: int) -> int:
+    """UDP port the FC of ``--instance I`` sends telemetry to (QGC, MAVProxy, MAVSDK listen)."""
+    return GCS_PORT_BASE + 10 * instance
+
+
+def fc_port(instance: int) -> int:
+    """UDP port the FC of ``--instance I`` receives ground-station traffic on."""
+    return FC_PORT_BASE + 10 * instance
 
 
 _F32 = struct.Struct("<f")

@@ -66,6 +66,15 @@ def children(pid: int, module: str) -> list[int]:
     return found
 
 
+def wait_for_trials(out: Path, n: int, seconds: float = 120) -> Path:
+    """The campaign's trial log, once it holds ``n`` finished trials (or the time is up)."""
+    log = out / "trials.jsonl"
+    end = time.monotonic() + seconds
+    while time.monotonic() < end and (not log.exists() or len(log.read_text().splitlines()) < n):
+        time.sleep(0.02)
+    return log
+
+
 def alive(pid: int) -> bool:
     try:
         state = Path(f"/proc/{pid}/stat").read_text().rsplit(")", 1)[1].split()[0]
@@ -102,10 +111,7 @@ def test_two_workers_give_the_one_worker_result_bit_for_bit(mission, reference, 
 def test_killed_campaign_resumes_to_the_same_result_without_reflying(mission, reference, tmp_path):
     out = tmp_path / "killed"
     proc = tune(mission, out, "--workers", "2", wait=False)
-    log = out / "trials.jsonl"
-    end = time.monotonic() + 120
-    while time.monotonic() < end and (not log.exists() or len(log.read_text().splitlines()) < 4):
-        time.sleep(0.05)
+    log = wait_for_trials(out, 4)
     kids = children(proc.pid, "fc") + children(proc.pid, "sitl")
     assert kids
     proc.send_signal(signal.SIGKILL)
@@ -124,10 +130,7 @@ def test_killed_campaign_resumes_to_the_same_result_without_reflying(mission, re
 def test_a_flight_controller_killed_mid_campaign_is_restarted_and_its_trial_reflown(mission, reference, tmp_path):
     out = tmp_path / "fcdies"
     proc = tune(mission, out, "--workers", "1", wait=False)
-    log = out / "trials.jsonl"
-    end = time.monotonic() + 120
-    while time.monotonic() < end and (not log.exists() or len(log.read_text().splitlines()) < 2):
-        time.sleep(0.02)
+    wait_for_trials(out, 2)
     fcs = children(proc.pid, "fc")
     assert fcs
     os.kill(fcs[0], signal.SIGKILL)
