@@ -13,6 +13,8 @@ from quadlib import mission as M
 from quadlib.indices import INDEX_NAMES
 from quadlib.params import CONTROLLERS, controller_params
 
+NOT_THE_GAINS = ("SIM_LOST", "DISARMED")   # the link or an operator ended it: fly again, don't score it
+
 
 def set_gains(link: Link, controller: str, params: dict) -> dict:
     """CTRL_TYPE and every given gain by PARAM_SET, each echo checked; returns what the FC holds."""
@@ -40,6 +42,8 @@ def fly(link: Link, mission: Mission, controller: str, gains: dict | None = None
     report = link.fly_mission(timeout_s=timeout_s)
     wall = time.monotonic() - t0
     data, meta = flightlog.read(report.log_path)
+    if meta["outcome"] in NOT_THE_GAINS:
+        raise LinkError(f"flight aborted for a reason that is not the gains: {meta['outcome']}")
     idx = flightlog.log_indices(data)
     summary = {"controller": controller, "outcome": meta["outcome"], "completed": meta["outcome"] == "COMPLETED",
                "crashed": meta["outcome"] == "CRASHED",
