@@ -128,10 +128,19 @@ def cmd_tune(args) -> int:
                     cognitive=args.cognitive, social=args.social, seed=args.seed)
     workers = args.workers or os.cpu_count() or 1
     out = Path(args.out)
+    pool, where = None, f"{workers} pairs"
+    if args.scheduler:
+        from gcs import cluster
+        try:
+            pool = cluster.DaskPool(args.scheduler, args.controller, mission)
+        except campaign.CampaignError as exc:
+            print(f"gcs: {exc}", file=sys.stderr)
+            return 1
+        where = f"the Dask cluster at {args.scheduler} ({pool.threads()} worker threads)"
     print(f"tuning {args.controller}: {len(space.keys)} gains, {cfg.particles} particles x {cfg.iterations} "
-          f"iterations = {cfg.particles * cfg.iterations} missions on {workers} pairs, seed {cfg.seed}", flush=True)
+          f"iterations = {cfg.particles * cfg.iterations} missions on {where}, seed {cfg.seed}", flush=True)
     try:
-        result = campaign.run(args.controller, mission, space, cfg, out, workers, resume=args.resume)
+        result = campaign.run(args.controller, mission, space, cfg, out, workers, resume=args.resume, pool=pool)
     except KeyboardInterrupt:
         print(f"interrupted; finished trials are in {out}/trials.jsonl — continue with --resume", file=sys.stderr)
         return 130
@@ -203,6 +212,8 @@ def main(argv=None) -> int:
     s.add_argument("--iterations", type=_positive_int, default=50)
     s.add_argument("--seed", type=int, default=0)
     s.add_argument("--workers", type=_positive_int, help="parallel pairs (default: one per CPU core)")
+    s.add_argument("--scheduler", help="fly the trials on a Dask cluster, e.g. tcp://HOST:8786 "
+                                       "(needs the cluster extra; --workers is then ignored)")
     s.add_argument("--bounds", help="search bounds YAML (default gcs/bounds/<controller>.yaml)")
     s.add_argument("--inertia", type=float, default=0.6, help="lambda of eq 43 (default 0.6)")
     s.add_argument("--cognitive", type=float, default=1.8, help="r1 of eq 43 (default 1.8)")

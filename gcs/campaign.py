@@ -26,10 +26,11 @@ import yaml
 from gcs import fly as flying
 from gcs.link import Link, LinkError
 from gcs.missionfile import Mission
-from gcs.processes import Pair, free_instance
+from gcs.processes import Pair, claim_instance
 from gcs.pso import PSO, PSOConfig
+from quadlib import flightlog
 from quadlib.config import ConfigError, load_yaml_mapping
-from quadlib.params import BY_NAME, controller_params
+from quadlib.params import controller_params
 from quadlib.simlink import f32
 
 BOUNDS_DIR = Path(__file__).resolve().parent / "bounds"
@@ -92,19 +93,15 @@ def fitness(summary: dict) -> float:
 class Worker:
     """One persistent pair and its link; restarted when it dies or hangs."""
 
-    lock = threading.Lock()
-    taken: set = set()
-
     def __init__(self, index: int, controller: str, mission: Mission, log_dir: Path):
         self.index, self.controller, self.mission, self.log_dir = index, controller, mission, log_dir
         self.pair = None
         self.link = None
+        self.claim = None
         self.uploaded = False
 
     def start(self) -> None:
-        with Worker.lock:
-            instance = free_instance(100 + 7 * self.index, Worker.taken)
-            Worker.taken.add(instance)
+        instance, self.claim = claim_instance(100 + 7 * self.index)
         self.pair = Pair(instance, self.controller, self.mission.start_ned, 0.0, self.log_dir / f"w{self.index}",
                          sim_args=("--exit-with-parent",), fc_args=("--exit-with-parent",)).start()
         self.link = Link(self.pair.url, timeout_s=20)
@@ -117,20 +114,79 @@ class Worker:
             self.link = None
         if self.pair is not None:
             self.pair.stop()
-            with Worker.lock:
-                Worker.taken.discard(self.pair.instance)
             self.pair = None
+        if self.claim is not None:
+            os.close(self.claim)
+            self.claim = None
 
-    def fly(self, params: dict, timeout_s: float) -> dict:
+    def fly(self, params: dict, timeout_s: float, keep_data: bool = False):
+        """One trial: its summary (indices, outcome, gains flown), or with ``keep_data``
+        (summary, log array, log metadata). The FC's log file is removed either way."""
         if self.pair is None or not self.pair.alive():
             self.stop()
             self.start()
-        summary, _ = flying.fly(self.link, self.mission, self.controller, params, timeout_s=timeout_s,
-                                upload=not self.uploaded)
+        try:
+            summary, data = flying.fly(self.link, self.mission, self.controller, params, timeout_s=timeout_s,
+                                       upload=not self.uploaded)
+        except BaseException:
+            self.stop()   # a pair in an unknown state is not reused: the next trial starts a fresh one
+            raise
         self.uploaded = True
-        _remove_log(summary.pop("fc_log"))   # the indices are kept; the bulk is not
+        path = summary.pop("fc_log")
+        meta = flightlog.read(path)[1] if keep_data else None
+        _remove_log(path)
+        if keep_data:
+            return summary, data, meta
         summary.pop("per_axis")
         return summary
+
+
+class LocalPool:
+    """Trials on ``workers`` persistent pairs on this machine, one thread per pair."""
+
+    def __init__(self, controller: str, mission: Mission, workers: int, log_dir: Path):
+        self.log_dir = log_dir
+        self.workers = [Worker(k, controller, mission, log_dir) for k in range(workers)]
+
+    def fly(self, trials: list, timeout_s: float, on_result) -> None:
+        """Fly ``trials`` [(key, params)], calling ``on_result(key, summary)`` as each lands;
+        a trial failing TRIAL_RETRIES + 1 times stops the rest and raises CampaignError."""
+        jobs: queue.Queue = queue.Queue()
+        for t in trials:
+            jobs.put(t)
+        errors: list = []
+
+        def work(w: Worker):
+            while not errors:
+                try:
+                    key, params = jobs.get_nowait()
+                except queue.Empty:
+                    return
+                for attempt in range(TRIAL_RETRIES + 1):
+                    try:
+                        s = w.fly(params, timeout_s)
+                        break
+                    except (LinkError, RuntimeError, OSError, KeyError, ValueError) as exc:
+                        if attempt == TRIAL_RETRIES:
+                            errors.append(CampaignError(f"trial {key} failed {TRIAL_RETRIES + 1} times; last: {exc}"))
+                            return
+                on_result(key, s)
+
+        threads = [threading.Thread(target=work, args=(w,), daemon=True) for w in self.workers[:max(1, len(trials))]]
+        for t in threads:
+            t.start()
+        for t in threads:
+            t.join()
+        if errors:
+            raise errors[0]
+
+    def fly_with_data(self, params: dict, timeout_s: float):
+        return self.workers[0].fly(params, timeout_s, keep_data=True)
+
+    def close(self) -> None:
+        for w in self.workers:
+            w.stop()
+        shutil.rmtree(self.log_dir, ignore_errors=True)
 
 
 class TrialLog:
@@ -182,8 +238,11 @@ class Progress:
         print(file=self.stream, flush=True)
 
 
-def run(controller: str, mission: Mission, space: Space, cfg: PSOConfig, out: Path, workers: int,
-        resume: bool = False, trial_timeout_s: float = 120.0, progress=True) -> dict:
+def run(controller: str, mission: Mission, space: Space, cfg: PSOConfig, out: Path, workers: int = 1,
+        resume: bool = False, trial_timeout_s: float = 120.0, progress=True, pool=None) -> dict:
+    """The campaign; trials fly on ``pool`` (a LocalPool or gcs.cluster.DaskPool), by
+    default on ``workers`` local pairs. The pool only flies: the swarm, the trial log and
+    every decision stay here, so the result does not depend on where trials ran."""
     out.mkdir(parents=True, exist_ok=True)
     spec = {"controller": controller, "mission": mission.source, "space": asdict(space), "pso": asdict(cfg),
             "penalty": PENALTY}
@@ -200,7 +259,7 @@ def run(controller: str, mission: Mission, space: Space, cfg: PSOConfig, out: Pa
     swarm = pso.start()
     total = cfg.particles * cfg.iterations
     bar = Progress(total, len(log.done)) if progress else None
-    pool = [Worker(k, controller, mission, out / "fc-logs") for k in range(workers)]
+    pool = pool or LocalPool(controller, mission, workers, out / "fc-logs")
     flown = 0
     try:
         for it in range(cfg.iterations):
@@ -210,22 +269,25 @@ def run(controller: str, mission: Mission, space: Space, cfg: PSOConfig, out: Pa
                 if rec is not None and rec["params"] != params[j]:
                     raise CampaignError(f"{out}/trials.jsonl: trial ({it}, {j}) was flown with other gains: "
                                         "the log belongs to another campaign")
-            todo = [j for j in range(cfg.particles) if (it, j) not in log.done]
-            flown += _fly_all(pool, todo, it, params, log, trial_timeout_s,
-                              lambda: bar and bar.update(len(log.done), min(swarm.g_fit, _best(log)),
-                                                         it + 1, cfg.iterations))
+            todo = [((it, j), params[j]) for j in range(cfg.particles) if (it, j) not in log.done]
+
+            def landed(key, summary, it=it):
+                log.append({"iteration": key[0], "particle": key[1], "params": params[key[1]],
+                            "fitness": fitness(summary), "summary": summary})
+                if bar:
+                    bar.update(len(log.done), min(swarm.g_fit, _best(log)), it + 1, cfg.iterations)
+            pool.fly(todo, trial_timeout_s, landed)
+            flown += len(todo)
             pso.tell(swarm, [log.done[(it, j)]["fitness"] for j in range(cfg.particles)])
             if bar:
                 bar.update(len(log.done), swarm.g_fit, it + 1, cfg.iterations)
         best_rec = min(log.done.values(), key=lambda r: (r["fitness"], r["iteration"], r["particle"]))
-        _fly_best(pool[0], best_rec, out / "best", trial_timeout_s)
+        _fly_best(pool, best_rec, out / "best", trial_timeout_s)
     finally:
-        for w in pool:
-            w.stop()
+        pool.close()
         log.close()
         if bar:
             bar.close()
-        shutil.rmtree(out / "fc-logs", ignore_errors=True)
     (out / "best.yaml").write_text(f"# best of {total} trials, total IAE {swarm.g_fit:.17g}\n"
                                    + yaml.safe_dump(gains_file(controller, best_rec["summary"]["gains"]),
                                                     sort_keys=False))
@@ -255,15 +317,10 @@ def gains_file(controller: str, flown: dict) -> dict:
     return out
 
 
-def _fly_best(worker: Worker, rec: dict, out: Path, timeout_s: float) -> None:
+def _fly_best(pool, rec: dict, out: Path, timeout_s: float) -> None:
     """Fly the best trial again for its log and figures; it must score the same."""
-    if worker.pair is None or not worker.pair.alive():
-        worker.stop()
-        worker.start()
-    summary, data = flying.fly(worker.link, worker.mission, worker.controller, rec["summary"]["gains"],
-                               timeout_s=timeout_s)
-    flying.write_outputs(out, summary, data)
-    _remove_log(summary["fc_log"])
+    summary, data, meta = pool.fly_with_data(rec["summary"]["gains"], timeout_s)
+    flying.write_outputs(out, summary, data, meta)
     if fitness(summary) != rec["fitness"]:
         raise CampaignError(f"the best trial re-flown scored {fitness(summary)!r}, not {rec['fitness']!r}: "
                             "flights are not repeating")
@@ -271,40 +328,3 @@ def _fly_best(worker: Worker, rec: dict, out: Path, timeout_s: float) -> None:
 
 def _best(log: TrialLog) -> float:
     return min((r["fitness"] for r in log.done.values()), default=float("inf"))
-
-
-def _fly_all(pool, todo, it, params, log, timeout_s, tick) -> int:
-    """Fly the particles ``todo`` of iteration ``it`` on the pool; each result logged as it lands."""
-    jobs: queue.Queue = queue.Queue()
-    for j in todo:
-        jobs.put(j)
-    errors: list = []
-
-    def work(w: Worker):
-        while not errors:
-            try:
-                j = jobs.get_nowait()
-            except queue.Empty:
-                return
-            for attempt in range(TRIAL_RETRIES + 1):
-                try:
-                    s = w.fly(params[j], timeout_s)
-                    break
-                except (LinkError, RuntimeError, OSError, KeyError, ValueError) as exc:
-                    w.stop()
-                    if attempt == TRIAL_RETRIES:
-                        errors.append(CampaignError(f"trial ({it}, {j}) failed {TRIAL_RETRIES + 1} times; "
-                                                    f"last: {exc}"))
-                        return
-            log.append({"iteration": it, "particle": j, "params": params[j], "fitness": fitness(s),
-                        "summary": s})
-            tick()
-
-    threads = [threading.Thread(target=work, args=(w,), daemon=True) for w in pool[:max(1, len(todo))]]
-    for t in threads:
-        t.start()
-    for t in threads:
-        t.join()
-    if errors:
-        raise errors[0]
-    return len(todo)

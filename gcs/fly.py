@@ -54,11 +54,14 @@ def fly(link: Link, mission: Mission, controller: str, gains: dict | None = None
     return summary, data
 
 
-def write_outputs(out: Path, summary: dict, data) -> None:
+def write_outputs(out: Path, summary: dict, data, meta: dict | None = None) -> None:
+    """summary.json, flight.csv and the figures; ``meta`` defaults to the FC log's own."""
     out.mkdir(parents=True, exist_ok=True)
-    _, meta = flightlog.read(summary["fc_log"])
+    if meta is None:
+        meta = flightlog.read(summary["fc_log"])[1]
     flightlog.write(out / "flight.csv", data, meta)
-    summary = {**summary, "log": str((out / "flight.csv").resolve())}
+    summary = {k: v for k, v in summary.items() if k != "fc_log"}
+    summary["log"] = str((out / "flight.csv").resolve())
     (out / "summary.json").write_text(json.dumps(summary, indent=2, sort_keys=True) + "\n")
     from gcs import plots
     plots.flight_figures({summary["controller"]: data}, out)

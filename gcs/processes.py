@@ -1,11 +1,13 @@
 """Start and stop a simulator + flight-controller pair as child processes."""
 from __future__ import annotations
 
+import fcntl
 import os
 import signal
 import socket
 import subprocess
 import sys
+import tempfile
 import time
 from dataclasses import dataclass, field
 from pathlib import Path
@@ -34,6 +36,27 @@ def free_instance(start: int = 0, taken=()) -> int:
     for i in range(start, MAX_INSTANCE):
         if i not in taken and all(_free(p) for p in ports(i)):
             return i
+    raise RuntimeError("no free simulator instance: every port pair up to 4000 is taken")
+
+
+CLAIMS_DIR = Path(tempfile.gettempdir()) / "quadtune-instances"
+
+
+def claim_instance(start: int = 0) -> tuple[int, int]:
+    """(instance, lock fd): a free instance held by an exclusive lock on this host until the
+    fd is closed (or the process dies), so pairs started by separate processes — campaign
+    workers, Dask workers — never pick the same ports."""
+    CLAIMS_DIR.mkdir(exist_ok=True)
+    for i in range(start, MAX_INSTANCE):
+        fd = os.open(CLAIMS_DIR / f"{i}.lock", os.O_CREAT | os.O_RDWR, 0o666)
+        try:
+            fcntl.flock(fd, fcntl.LOCK_EX | fcntl.LOCK_NB)
+        except OSError:
+            os.close(fd)
+            continue
+        if all(_free(p) for p in ports(i)):
+            return i, fd
+        os.close(fd)
     raise RuntimeError("no free simulator instance: every port pair up to 4000 is taken")
 
 

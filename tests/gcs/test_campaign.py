@@ -9,86 +9,10 @@ import signal
 import subprocess
 import sys
 import time
-from pathlib import Path
 
 import pytest
 
-MISSION = """home: {latitude_deg: 43.5867, longitude_deg: 13.5150, altitude_amsl_m: 100.0}
-start_m: [1.0, 0.0]
-takeoff_altitude_m: 1.0
-path: {shape: figure8, x_amplitude_m: 0.5, y_amplitude_m: 0.25, altitude_m: 1.0, waypoints: 8, speed_m_s: 1.0}
-land: start
-"""
-ARGS = ("--controller", "pid", "--particles", "3", "--iterations", "3", "--seed", "7")
-
-
-@pytest.fixture(scope="module")
-def mission(tmp_path_factory):
-    path = tmp_path_factory.mktemp("m") / "small8.yaml"
-    path.write_text(MISSION)
-    return path
-
-
-def tune(mission, out, *extra, wait=True):
-    cmd = [sys.executable, "-m", "gcs", "tune", *ARGS, "--mission", str(mission), "--out", str(out), *extra]
-    proc = subprocess.Popen(cmd, stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True)
-    if not wait:
-        return proc
-    stdout, stderr = proc.communicate(timeout=600)
-    assert proc.returncode == 0, stderr
-    return stdout, stderr
-
-
-def result(out: Path) -> dict:
-    r = json.loads((out / "result.json").read_text())
-    r.pop("trials_flown_now")
-    return r
-
-
-def trials(out: Path) -> dict:
-    recs = [json.loads(line) for line in (out / "trials.jsonl").read_text().splitlines()]
-    return {(r["iteration"], r["particle"]): (r["params"], r["fitness"]) for r in recs}
-
-
-def children(pid: int, module: str) -> list[int]:
-    found = []
-    for entry in Path("/proc").iterdir():
-        if not entry.name.isdigit():
-            continue
-        try:
-            cmd = (entry / "cmdline").read_bytes().split(b"\0")
-            stat = (entry / "stat").read_text()
-        except OSError:
-            continue
-        ppid = int(stat.rsplit(")", 1)[1].split()[1])
-        if ppid == pid and b"-m" in cmd and module.encode() in cmd:
-            found.append(int(entry.name))
-    return found
-
-
-def wait_for_trials(out: Path, n: int, seconds: float = 120) -> Path:
-    """The campaign's trial log, once it holds ``n`` finished trials (or the time is up)."""
-    log = out / "trials.jsonl"
-    end = time.monotonic() + seconds
-    while time.monotonic() < end and (not log.exists() or len(log.read_text().splitlines()) < n):
-        time.sleep(0.02)
-    return log
-
-
-def alive(pid: int) -> bool:
-    try:
-        state = Path(f"/proc/{pid}/stat").read_text().rsplit(")", 1)[1].split()[0]
-    except OSError:
-        return False
-    return state != "Z"
-
-
-@pytest.fixture(scope="module")
-def reference(mission, tmp_path_factory):
-    out = tmp_path_factory.mktemp("ref") / "one-worker"
-    tune(mission, out, "--workers", "1")
-    return out
-
+from tests.gcs.campaigns import ARGS, alive, children, result, trials, tune, wait_for_trials
 
 def test_campaign_writes_best_gains_trials_convergence_and_best_flight(reference):
     r = result(reference)

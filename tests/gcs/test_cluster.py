@@ -1,0 +1,114 @@
+"""GIVEN a real Dask scheduler and two worker processes on loopback WHEN a campaign runs on
+them with --scheduler THEN it equals the local campaign bit for bit, survives a worker
+killed mid-campaign, and a bad scheduler address gets one line and loses nothing."""
+from __future__ import annotations
+
+import filecmp
+import shutil
+import signal
+import socket
+import subprocess
+import sys
+import time
+
+import pytest
+
+distributed = pytest.importorskip("distributed")
+
+from tests.gcs.campaigns import children, result, trials, tune, wait_for_trials  # noqa: E402
+
+
+def _free_port() -> int:
+    with socket.socket() as s:
+        s.bind(("127.0.0.1", 0))
+        return s.getsockname()[1]
+
+
+class Cluster:
+    """``dask scheduler`` and ``dask worker`` processes (no nanny: a killed worker stays dead)."""
+
+    def __init__(self, cwd, workers: int = 2):
+        self.address = f"tcp://127.0.0.1:{_free_port()}"
+        port = self.address.rsplit(":", 1)[1]
+        quiet = dict(cwd=cwd, stdout=subprocess.DEVNULL, stderr=subprocess.DEVNULL)
+        self.scheduler = subprocess.Popen([sys.executable, "-m", "distributed.cli.dask_scheduler", "--host",
+                                           "127.0.0.1", "--port", port, "--no-dashboard"], **quiet)
+        self.workers = [subprocess.Popen([sys.executable, "-m", "distributed.cli.dask_worker", self.address,
+                                          "--nthreads", "1", "--no-nanny", "--host", "127.0.0.1",
+                                          "--no-dashboard", "--name", f"w{k}"], **quiet) for k in range(workers)]
+        with distributed.Client(self.address, timeout=60) as client:
+            client.wait_for_workers(workers, timeout=60)
+
+    def close(self) -> None:
+        for p in [*self.workers, self.scheduler]:
+            p.send_signal(signal.SIGTERM)
+        for p in [*self.workers, self.scheduler]:
+            try:
+                p.wait(timeout=20)
+            except subprocess.TimeoutExpired:
+                p.kill()
+                p.wait()
+
+
+@pytest.fixture
+def cluster(tmp_path):
+    c = Cluster(tmp_path)
+    yield c
+    c.close()
+
+
+def test_cluster_campaign_equals_the_local_one_bit_for_bit(mission, reference, cluster, tmp_path):
+    stdout, _ = tune(mission, tmp_path / "dask", "--scheduler", cluster.address)
+    assert "on the Dask cluster" in stdout and "(2 worker threads)" in stdout
+    assert result(tmp_path / "dask") == result(reference)
+    assert trials(tmp_path / "dask") == trials(reference)
+    assert filecmp.cmp(tmp_path / "dask" / "best.yaml", reference / "best.yaml", shallow=False)
+
+
+def test_a_worker_killed_mid_campaign_has_its_trial_reflown_and_the_result_holds(mission, reference, cluster,
+                                                                                 tmp_path):
+    out = tmp_path / "killed"
+    proc = tune(mission, out, "--scheduler", cluster.address, wait=False)
+    wait_for_trials(out, 3)
+    victim = cluster.workers[0]
+    assert children(victim.pid, "fc"), "the Dask worker flies on a pair of its own"
+    victim.send_signal(signal.SIGKILL)
+    victim.wait()
+    stdout, stderr = proc.communicate(timeout=600)
+    assert proc.returncode == 0, stderr
+    assert result(out) == result(reference) and trials(out) == trials(reference)
+
+
+def test_a_trial_that_keeps_failing_stops_with_a_clear_error(cluster):
+    from gcs import cluster as dask_cluster
+    from gcs import missionfile
+
+    pool = dask_cluster.DaskPool(cluster.address, "pid", missionfile.load("missions/figure8.yaml"))
+    try:
+        landed = []
+        with pytest.raises(dask_cluster.CampaignError, match=r"trial \(0, 1\) failed on the cluster after retries"):
+            pool.fly([((0, 0), {}), ((0, 1), {"NO_SUCH_PARAM": 1.0})], 60.0, lambda k, s: landed.append(k))
+        assert landed == [(0, 0)], "the good trial still lands"
+    finally:
+        pool.close()
+
+
+def test_bad_scheduler_address_gets_one_line_and_nothing_is_lost(mission, reference, tmp_path):
+    out = tmp_path / "kept"
+    shutil.copytree(reference, out)
+    before = {p.name: p.read_bytes() for p in out.iterdir() if p.is_file()}
+    t0 = time.monotonic()
+    r = subprocess.run([sys.executable, "-m", "gcs", "tune", "--controller", "pid", "--particles", "3",
+                        "--iterations", "3", "--seed", "7", "--mission", str(mission), "--out", str(out),
+                        "--resume", "--scheduler", f"tcp://127.0.0.1:{_free_port()}"],
+                       capture_output=True, text=True, timeout=120)
+    assert r.returncode == 1
+    assert r.stderr.startswith("gcs: cannot reach the Dask scheduler at tcp://127.0.0.1:") and r.stderr.count("\n") == 1
+    assert time.monotonic() - t0 < 60
+    assert {p.name: p.read_bytes() for p in out.iterdir() if p.is_file()} == before
+
+
+def test_the_local_path_never_imports_dask():
+    code = ("import sys, gcs.__main__, gcs.campaign, gcs.bench; "
+            "sys.exit(int(any(m.split('.')[0] in ('dask', 'distributed') for m in sys.modules)))")
+    assert subprocess.run([sys.executable, "-c", code]).returncode == 0
