@@ -6,11 +6,14 @@
   fly      fly a mission and print IAE, ISE, ITAE, ITSE (launches its own pair by default)
   tune     PSO tuning campaign: repeated missions on parallel pairs, resumable
   report   compare finished flights or campaigns (Markdown table, overlaid figures)
+  reproduce  the paper's comparison end to end (15 campaigns, robustness, tables, figures),
+           or --check: re-fly the committed seed-0 best gains against the committed table
   bench    measure the loop: in-process vs full system, campaign throughput, step costs
 """
 from __future__ import annotations
 
 import argparse
+import json
 import os
 import sys
 import time
@@ -90,26 +93,18 @@ def cmd_upload(args) -> int:
 def cmd_fly(args) -> int:
     from gcs import fly, missionfile
     from gcs.link import Link
-    from gcs.processes import Pair, free_instance
 
     mission = missionfile.load(args.mission)
     gains = _gains(args.controller, args.gains)
     out = Path(args.out) if args.out else Path("runs") / f"fly-{args.controller}-{datetime.now():%Y%m%d-%H%M%S}"
-    pair = None
-    try:
-        if args.connect:
-            url = args.connect
-        else:
-            pair = Pair(free_instance(), args.controller, mission.start_ned, args.speedup, out / "fc-logs").start()
-            url = pair.url
-        link = Link(url, timeout_s=20)
+    if args.connect:
+        link = Link(args.connect, timeout_s=20)
         try:
             summary, data = fly.fly(link, mission, args.controller, gains)
         finally:
             link.close()
-    finally:
-        if pair is not None:
-            pair.stop()
+    else:
+        summary, data = fly.fly_on_new_pair(mission, args.controller, gains, out / "fc-logs", args.speedup)
     fly.write_outputs(out, summary, data)
     print(f"{args.controller}: {summary['outcome'].lower().replace('_', ' ')}, {summary['flight_time_s']:.2f} s "
           f"of flight in {summary['wall_time_s']:.2f} s of wall time")
@@ -158,6 +153,44 @@ def cmd_report(args) -> int:
     out = Path(args.out)
     print(report.report([Path(p) for p in args.runs], out))
     print(f"\nreport.md and figures in {out}/")
+    return 0
+
+
+def cmd_reproduce(args) -> int:
+    from gcs import reproduce
+    from gcs.campaign import CampaignError
+
+    controllers = tuple(args.controllers.split(","))
+    bad = [c for c in controllers if c not in CONTROLLERS]
+    if bad:
+        print(f"gcs: --controllers: unknown {', '.join(bad)} (choose from {', '.join(CONTROLLERS)})", file=sys.stderr)
+        return 2
+    committed = Path(args.results)
+    if args.check:
+        diffs = reproduce.check(committed, controllers)
+        for d in diffs:
+            print(f"DIFFERENT {d}")
+        print("the committed seed-0 rows hold" if not diffs else f"{len(diffs)} numbers differ from {committed}")
+        return 0 if not diffs else 1
+    seeds = tuple(int(s) for s in args.seeds.split(","))
+    out = Path(args.out)
+    t0 = time.monotonic()
+    try:
+        r = reproduce.reproduce(out, args.workers or os.cpu_count() or 1, controllers, seeds, args.scheduler)
+    except KeyboardInterrupt:
+        print(f"interrupted; run the same command again to continue (finished work is kept in {out}/)",
+              file=sys.stderr)
+        return 130
+    except CampaignError as exc:
+        print(f"gcs: {exc}", file=sys.stderr)
+        return 1
+    print((out / "results.md").read_text())
+    print(f"tables in {out}/results.md, numbers in {out}/results.json, figures in {out}/figures/ "
+          f"({(time.monotonic() - t0) / 60:.1f} min now)")
+    if (committed / "results.json").exists() and out.resolve() != committed.resolve():
+        diffs = reproduce.compare(r, json.loads((committed / "results.json").read_text()))
+        print(f"identical to {committed}/results.json, bit for bit" if not diffs
+              else f"{len(diffs)} numbers differ from {committed}/results.json, e.g. {diffs[0]}")
     return 0
 
 
@@ -225,6 +258,15 @@ def main(argv=None) -> int:
     s.add_argument("runs", nargs="+", help="folders of gcs fly (summary.json) or gcs tune (best/)")
     s.add_argument("--out", default="runs/report")
     s.set_defaults(func=cmd_report)
+    s = sub.add_parser("reproduce", help="the paper's comparison end to end, or --check the committed rows")
+    s.add_argument("--out", default="runs/reproduce", help="where everything goes (default runs/reproduce)")
+    s.add_argument("--controllers", default=",".join(CONTROLLERS), help="comma-separated (default all three)")
+    s.add_argument("--seeds", default="0,1,2,3,4", help="comma-separated PSO seeds (default 0,1,2,3,4)")
+    s.add_argument("--workers", type=_positive_int, help="parallel pairs per campaign (default: one per core)")
+    s.add_argument("--scheduler", help="fly the campaigns on a Dask cluster (see tune)")
+    s.add_argument("--check", action="store_true", help="only re-fly the committed seed-0 best gains and compare")
+    s.add_argument("--results", default="results", help="the committed results (default results/)")
+    s.set_defaults(func=cmd_reproduce)
     s = sub.add_parser("bench", help="measure the lockstep loop: in-process vs full system, campaign throughput")
     s.add_argument("--mission", default="missions/figure8.yaml")
     s.add_argument("--controller", choices=CONTROLLERS, default="smc")

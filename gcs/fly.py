@@ -54,6 +54,20 @@ def fly(link: Link, mission: Mission, controller: str, gains: dict | None = None
     return summary, data
 
 
+def fly_on_new_pair(mission: Mission, controller: str, gains: dict | None, log_dir: Path, speedup: float = 0.0,
+                    sim_args: tuple = ()):
+    """Start a pair on a free instance (``sim_args`` for the simulator, e.g. a --vehicle),
+    fly ``mission`` once, stop the pair; returns fly()'s (summary, log array)."""
+    from gcs.processes import Pair, free_instance
+
+    with Pair(free_instance(), controller, mission.start_ned, speedup, log_dir, sim_args=sim_args) as pair:
+        link = Link(pair.url, timeout_s=20)
+        try:
+            return fly(link, mission, controller, gains)
+        finally:
+            link.close()
+
+
 def write_outputs(out: Path, summary: dict, data, meta: dict | None = None) -> None:
     """summary.json, flight.csv and the figures; ``meta`` defaults to the FC log's own."""
     out.mkdir(parents=True, exist_ok=True)

@@ -11,6 +11,7 @@ import matplotlib.pyplot as plt  # noqa: E402
 import numpy as np  # noqa: E402
 
 from quadlib.flightlog import COL  # noqa: E402
+from quadlib.indices import INDEX_NAMES  # noqa: E402
 
 
 def _save(fig, out: Path) -> Path:
@@ -92,4 +93,33 @@ def convergence(best_per_iteration: dict, out: Path) -> Path:
     ax.set_title("PSO convergence")
     ax.grid(True, alpha=0.3)
     ax.legend()
+    return _save(fig, out)
+
+
+def convergence_by_controller(histories: dict, out: Path) -> Path:
+    """{controller: {seed: [best fitness after each iteration]}}: one panel per controller."""
+    fig, axes = plt.subplots(1, len(histories), figsize=(4 * len(histories), 3.8), sharey=True, squeeze=False)
+    for ax, (c, by_seed) in zip(axes[0], histories.items()):
+        for seed, best in by_seed.items():
+            ax.plot(range(1, len(best) + 1), best, lw=1.2, label=f"seed {seed}")
+        ax.set_title(f"{c}: PSO convergence")
+        ax.set_yscale("log")
+        ax.set_xlabel("iteration")
+        ax.grid(True, alpha=0.3)
+        ax.legend(fontsize=8)
+    axes[0, 0].set_ylabel("best fitness (total IAE)")
+    return _save(fig, out)
+
+
+def index_bars(mean_std: dict, out: Path) -> Path:
+    """{controller: {"total": {index: (mean, std)}}}: the four total indices as bars with ±1 std."""
+    fig, axes = plt.subplots(1, 4, figsize=(12, 3.5))
+    cs = list(mean_std)
+    for ax, k in zip(axes, INDEX_NAMES):
+        m = [mean_std[c]["total"][k][0] for c in cs]
+        s = [mean_std[c]["total"][k][1] for c in cs]
+        ax.bar(cs, m, yerr=s, capsize=4, color=[f"C{i}" for i in range(len(cs))])
+        ax.set_title(f"total {k.upper()}")
+        ax.grid(True, axis="y", alpha=0.3)
+    fig.suptitle("Tuned controllers: mean ± std over seeds")
     return _save(fig, out)

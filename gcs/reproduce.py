@@ -1,0 +1,239 @@
+"""The paper's comparison, end to end (``python -m gcs reproduce``): 3 controllers × 5 seeds
+of PSO campaigns (10 particles × 50 iterations on the figure-8), each controller's best
+gains flown on the nominal vehicle and under four disturbances, the tables and the figures.
+Every step is resumable: a finished campaign or flight is kept, a partial campaign is
+resumed. ``check`` re-flies the committed seed-0 best gains and compares the table's rows.
+"""
+from __future__ import annotations
+
+import json
+import shutil
+import sys
+import time
+from pathlib import Path
+
+import numpy as np
+import yaml
+
+from gcs import campaign, missionfile
+from gcs import fly as flying
+from gcs.pso import PSOConfig
+from quadlib import flightlog
+from quadlib.config import load_yaml_mapping
+from quadlib.indices import INDEX_NAMES
+from quadlib.params import CONTROLLERS, gains_file_to_params
+from quadlib.vehicle import DEFAULT_VEHICLE
+
+MISSION = "missions/figure8.yaml"
+SEEDS = (0, 1, 2, 3, 4)
+AXES = ("x", "y", "z", "total")
+PAPER_PSO = dict(particles=10, iterations=50)   # Table 1 / section 4; λ, r1, r2 are PSOConfig's defaults
+# Robustness scenarios (the paper has none): the true vehicle or its sensors differ from
+# what the gains were tuned on; the controllers keep the nominal model. Wind acts through
+# air drag, so that scenario adds 0.2 N·s/m of linear drag (an assumed rotor-drag order for
+# a 0.65 kg quadrotor: 0.4 N, a 3.6° lean, at 2 m/s). Noise levels are those of a good
+# state estimator. Every random draw is seeded.
+SCENARIOS = (
+    ("nominal", "nominal", {}),
+    ("mass", "true mass +20 %", {"true_mass_scale": 1.2}),
+    ("inertia", "true inertia +20 %", {"true_inertia_scale": 1.2}),
+    ("wind", "2 m/s wind from the west, 0.5 m/s gusts", {"wind_ned_m_s": [0.0, 2.0, 0.0], "gust_std_m_s": 0.5,
+                                                         "gust_time_constant_s": 1.0, "drag_linear_n_s_m": 0.2,
+                                                         "seed": 0}),
+    ("noise", "state noise (1 cm, 2 cm/s, 0.3°, 0.6°/s)", {"noise_position_std_m": 0.01,
+                                                           "noise_velocity_std_m_s": 0.02,
+                                                           "noise_attitude_std_rad": 0.005,
+                                                           "noise_rate_std_rad_s": 0.01, "seed": 0}),
+)
+
+
+def say(text: str) -> None:
+    print(text, file=sys.stderr, flush=True)
+
+
+def campaign_dir(out: Path, controller: str, seed: int) -> Path:
+    return out / "campaigns" / f"{controller}-seed{seed}"
+
+
+def run_campaigns(out: Path, controllers, seeds, workers: int, scheduler: str | None = None) -> dict:
+    """Each (controller, seed) campaign not yet finished in ``out``; returns wall seconds per campaign run now."""
+    mission = missionfile.load(MISSION)
+    todo = [(c, s) for c in controllers for s in seeds if not (campaign_dir(out, c, s) / "result.json").exists()]
+    timing = {}
+    for k, (c, s) in enumerate(todo, start=1):
+        d = campaign_dir(out, c, s)
+        say(f"[campaign {k}/{len(todo)}] {c} seed {s} -> {d}")
+        pool = None
+        if scheduler:
+            from gcs import cluster
+            pool = cluster.DaskPool(scheduler, c, mission)
+        t0 = time.monotonic()
+        campaign.run(c, mission, campaign.load_bounds(c), PSOConfig(**PAPER_PSO, seed=s), d, workers,
+                     resume=(d / "campaign.json").exists(), pool=pool)
+        timing[f"{c}-seed{s}"] = time.monotonic() - t0
+    return timing
+
+
+def best_summary(out: Path, controller: str, seed: int) -> dict:
+    return json.loads((campaign_dir(out, controller, seed) / "best" / "summary.json").read_text())
+
+
+def best_seed(out: Path, controller: str, seeds) -> int:
+    """The seed whose campaign found the lowest total IAE (the lowest seed on a tie)."""
+    return min(seeds, key=lambda s: (best_summary(out, controller, s)["iae"], s))
+
+
+def scenario_vehicle(out: Path, slug: str, disturbances: dict) -> Path:
+    """The OS4 vehicle file with a ``disturbances`` section, written where ``sitl --vehicle`` can read it."""
+    path = out / "robustness" / "vehicles" / f"os4-{slug}.yaml"
+    path.parent.mkdir(parents=True, exist_ok=True)
+    text = Path(DEFAULT_VEHICLE).read_text()
+    if disturbances:
+        text += f"\n# robustness scenario '{slug}' (gcs/reproduce.py)\n" + yaml.safe_dump({"disturbances": disturbances})
+    path.write_text(text)
+    return path
+
+
+def fly_robustness(out: Path, controllers, seeds) -> dict:
+    """Each controller's best gains on every scenario, two real processes per flight."""
+    mission = missionfile.load(MISSION)
+    flights = {}
+    for c in controllers:
+        s = best_seed(out, c, seeds)
+        gains_path = campaign_dir(out, c, s) / "best.yaml"
+        gains = gains_file_to_params(c, load_yaml_mapping(gains_path), str(gains_path))
+        for slug, label, dist in SCENARIOS:
+            d = out / "robustness" / f"{c}-{slug}"
+            if not (d / "flight.csv").exists():   # the log is not committed: a fresh clone re-flies it
+                say(f"[robustness] {c} (seed {s} gains): {label}")
+                vehicle = scenario_vehicle(out, slug, dist)
+                summary, data = flying.fly_on_new_pair(mission, c, gains, d / "fc-logs", 0.0,
+                                                       sim_args=("--vehicle", str(vehicle)))
+                flying.write_outputs(d, summary, data)
+                shutil.rmtree(d / "fc-logs", ignore_errors=True)
+            flights[(c, slug)] = json.loads((d / "summary.json").read_text())
+    return flights
+
+
+def mean_std(out: Path, controllers, seeds) -> dict:
+    """{controller: {axis: {index: (mean, sample std)}}} of the best flights over ``seeds``."""
+    res = {}
+    for c in controllers:
+        per = [best_summary(out, c, s)["per_axis"] for s in seeds]
+        res[c] = {a: {k: (float(np.mean([p[a][k] for p in per])), float(np.std([p[a][k] for p in per], ddof=1))
+                          if len(per) > 1 else 0.0) for k in INDEX_NAMES} for a in AXES}
+    return res
+
+
+def results(out: Path, controllers=CONTROLLERS, seeds=SEEDS) -> dict:
+    flights = fly_robustness(out, controllers, seeds)
+    return {
+        "seed0": {c: best_summary(out, c, 0)["per_axis"] for c in controllers},
+        "best_fitness": {c: {str(s): json.loads((campaign_dir(out, c, s) / "result.json").read_text())["best_fitness"]
+                             for s in seeds} for c in controllers},
+        "best_seed": {c: best_seed(out, c, seeds) for c in controllers},
+        "mean_std": mean_std(out, controllers, seeds),
+        "robustness": {c: {slug: {"outcome": flights[(c, slug)]["outcome"],
+                                  **{k: flights[(c, slug)][k] for k in INDEX_NAMES}}
+                           for slug, _, _ in SCENARIOS} for c in controllers},
+    }
+
+
+def _g(v: float) -> str:
+    return f"{v:.4f}" if abs(v) >= 1e-3 or v == 0 else f"{v:.2e}"
+
+
+def tables(r: dict, seeds=SEEDS) -> str:
+    """The Results section's tables in Markdown."""
+    cs = list(r["seed0"])
+    head = "| controller | axis | IAE | ISE | ITAE | ITSE |\n|---|---|---:|---:|---:|---:|"
+    seed0 = [head]
+    spread = [head]
+    for c in cs:
+        for a in AXES:
+            first = c if a == "x" else ""
+            seed0.append(f"| {first} | {a} | " + " | ".join(_g(r["seed0"][c][a][k]) for k in INDEX_NAMES) + " |")
+            spread.append(f"| {first} | {a} | " + " | ".join(f"{_g(m)} ± {_g(s)}" for m, s in
+                                                            (r["mean_std"][c][a][k] for k in INDEX_NAMES)) + " |")
+    per_seed = ["| controller | " + " | ".join(f"seed {s}" for s in seeds) + " | best seed |",
+                "|---|" + "---:|" * (len(seeds) + 1)]
+    for c in cs:
+        per_seed.append(f"| {c} | " + " | ".join(f"{r['best_fitness'][c][str(s)]:.4f}" for s in seeds)
+                        + f" | {r['best_seed'][c]} |")
+    rob = ["| controller | scenario | outcome | IAE | ISE | ITAE | ITSE |", "|---|---|---|---:|---:|---:|---:|"]
+    for c in cs:
+        for slug, label, _ in SCENARIOS:
+            f = r["robustness"][c][slug]
+            rob.append(f"| {c if slug == 'nominal' else ''} | {label} | {f['outcome'].lower().replace('_', ' ')} | "
+                       + " | ".join(_g(f[k]) for k in INDEX_NAMES) + " |")
+    return ("### Seed 0: best gains of each controller\n\n" + "\n".join(seed0)
+            + f"\n\n### Mean ± standard deviation over seeds {seeds[0]}–{seeds[-1]} (sample std, n = {len(seeds)})\n\n"
+            + "\n".join(spread)
+            + "\n\n### Best total IAE of each campaign\n\n" + "\n".join(per_seed)
+            + "\n\n### Robustness: each controller's best gains, true vehicle or sensors off-nominal\n\n"
+            + "\n".join(rob) + "\n")
+
+
+def figures(out: Path, r: dict, seeds=SEEDS) -> list[Path]:
+    """Figs. 4–8 analogues from the nominal flights of the best gains, and PSO convergence."""
+    from gcs import plots
+
+    fig_dir = out / "figures"
+    flights = {f"{c} (seed {r['best_seed'][c]})": flightlog.read(out / "robustness" / f"{c}-nominal" / "flight.csv")[0]
+               for c in r["seed0"]}
+    paths = plots.flight_figures(flights, fig_dir)
+    hist = {c: {s: json.loads((campaign_dir(out, c, s) / "result.json").read_text())["convergence"] for s in seeds}
+            for c in r["seed0"]}
+    paths.append(plots.convergence_by_controller(hist, fig_dir / "convergence.png"))
+    paths.append(plots.index_bars(r["mean_std"], fig_dir / "indices_mean_std.png"))
+    return paths
+
+
+def reproduce(out: Path, workers: int, controllers=CONTROLLERS, seeds=SEEDS, scheduler: str | None = None) -> dict:
+    """Everything of the Results section into ``out``; returns what results.json holds."""
+    timing = run_campaigns(out, controllers, seeds, workers, scheduler)
+    r = results(out, controllers, seeds)
+    figures(out, r, seeds)
+    text = tables(r, seeds)
+    (out / "results.md").write_text(text)
+    timing_path = out / "timing.json"
+    done = json.loads(timing_path.read_text()) if timing_path.exists() else {}
+    done.update({k: round(v, 1) for k, v in timing.items()})
+    timing_path.write_text(json.dumps(done, indent=2, sort_keys=True) + "\n")
+    (out / "results.json").write_text(json.dumps(r, indent=2, sort_keys=True) + "\n")
+    return r
+
+
+def check(committed: Path, controllers=CONTROLLERS, out: Path = Path("runs/check")) -> list[str]:
+    """Re-fly each controller's committed seed-0 best gains on two real processes; the
+    lines of its seed-0 rows that differ from ``committed``/results.json (none: it holds)."""
+    mission = missionfile.load(MISSION)
+    recorded = json.loads((committed / "results.json").read_text())["seed0"]
+    diffs = []
+    for c in controllers:
+        gains_path = campaign_dir(committed, c, 0) / "best.yaml"
+        gains = gains_file_to_params(c, load_yaml_mapping(gains_path), str(gains_path))
+        summary, _ = flying.fly_on_new_pair(mission, c, gains, out / c / "fc-logs")
+        shutil.rmtree(out / c, ignore_errors=True)
+        for a in AXES:
+            for k in INDEX_NAMES:
+                got, want = summary["per_axis"][a][k], recorded[c][a][k]
+                if got != want:
+                    diffs.append(f"{c} {a} {k}: flown {got!r}, committed {want!r}")
+        say(f"{c}: seed-0 best gains re-flown, total IAE {summary['iae']:.6f} "
+            f"({'same' if not diffs else 'DIFFERENT'})")
+    return diffs
+
+
+def compare(a: dict, b: dict) -> list[str]:
+    """Where two results.json differ (paths of the differing numbers)."""
+    diffs = []
+
+    def walk(x, y, path):
+        if isinstance(x, dict) and isinstance(y, dict):
+            for k in sorted(set(x) | set(y)):
+                walk(x.get(k), y.get(k), f"{path}.{k}" if path else k)
+        elif x != y:
+            diffs.append(f"{path}: {x!r} vs {y!r}")
+    walk(json.loads(json.dumps(a)), json.loads(json.dumps(b)), "")
+    return diffs
