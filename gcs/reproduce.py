@@ -21,7 +21,7 @@ from gcs.pso import PSOConfig
 from quadlib import flightlog
 from quadlib.config import load_yaml_mapping
 from quadlib.indices import INDEX_NAMES
-from quadlib.params import CONTROLLERS, gains_file_to_params
+from quadlib.params import CONTROLLERS, controller_params, gains_file_to_params
 from quadlib.vehicle import DEFAULT_VEHICLE
 
 MISSION = "missions/figure8.yaml"
@@ -189,11 +189,33 @@ def figures(out: Path, r: dict, seeds=SEEDS) -> list[Path]:
     return paths
 
 
+def default_gains(out: Path, controller: str, seeds) -> str:
+    """fc/gains/<controller>.yaml text holding the best campaign's gains, one key per line
+    with its unit (the float32 values flown, written exactly)."""
+    s = best_seed(out, controller, seeds)
+    best = load_yaml_mapping(campaign_dir(out, controller, s) / "best.yaml")
+    fit = json.loads((campaign_dir(out, controller, s) / "result.json").read_text())["best_fitness"]
+    specs = {p.gains_key: p for p in controller_params(controller)}
+    lines = [f"# {controller}: PSO-tuned by `python -m gcs reproduce`: the best of seeds "
+             f"{', '.join(map(str, seeds))} (seed {s}, total IAE {fit:.6f} on the figure-8);",
+             f"# results/campaigns/{controller}-seed{s}/. Bounds and their reasons: gcs/bounds/{controller}.yaml."]
+    for key, value in best.items():
+        if key == "outer_loop":
+            lines.append("outer_loop:   # shared outer loop (eq 41-42), not tuned by the paper's PSO")
+            lines += [f"  {k}: {float(v)!r}   # {specs['outer_loop.' + k].unit}" for k, v in value.items()]
+        elif key != "controller":
+            lines.append(f"{key}: {float(value)!r}   # {specs[key].unit}, {specs[key].doc}")
+    return "\n".join(lines) + "\n"
+
+
 def reproduce(out: Path, workers: int, controllers=CONTROLLERS, seeds=SEEDS, scheduler: str | None = None) -> dict:
     """Everything of the Results section into ``out``; returns what results.json holds."""
     timing = run_campaigns(out, controllers, seeds, workers, scheduler)
     r = results(out, controllers, seeds)
     figures(out, r, seeds)
+    (out / "gains").mkdir(exist_ok=True)
+    for c in controllers:
+        (out / "gains" / f"{c}.yaml").write_text(default_gains(out, c, seeds))
     text = tables(r, seeds)
     (out / "results.md").write_text(text)
     timing_path = out / "timing.json"

@@ -47,8 +47,11 @@ def _table() -> list[ParamSpec]:
                         controller="smc", gains_key=f"{key}{i}") for i in range(1, 5)]
     t += [ParamSpec(f"BS_A{i}", nan, 1e-6, 100.0, "1/s", f"backstepping alpha{i}",
                     controller="backstepping", gains_key=f"alpha{i}") for i in range(1, 9)]
-    for axis, sym in (("ROLL", "phi"), ("PITCH", "theta"), ("YAW", "psi"), ("Z", "z")):
-        t += [ParamSpec(f"PID_{axis}_{term}", nan, 0.0, 100.0, "", f"PID {term} gain on {sym}",
+    # U2, U3 are forces (N), U4 a torque (N·m), U1 a force: the units of each term follow
+    for axis, sym, u, e in (("ROLL", "phi", "N", "rad"), ("PITCH", "theta", "N", "rad"),
+                            ("YAW", "psi", "N·m", "rad"), ("Z", "z", "N", "m")):
+        units = {"P": f"{u}/{e}", "I": f"{u}/({e}·s)", "D": f"{u}·s/{e}"}
+        t += [ParamSpec(f"PID_{axis}_{term}", nan, 0.0, 100.0, units[term], f"PID {term} gain on {sym}",
                         controller="pid", gains_key=f"{term}_{sym}") for term in "PID"]
     t.append(ParamSpec("PID_N", nan, 1e-3, 1000.0, "rad/s", "PID derivative filter N", controller="pid",
                        gains_key="N"))
