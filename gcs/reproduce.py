@@ -21,6 +21,7 @@ from gcs.pso import PSOConfig
 from quadlib import flightlog
 from quadlib.config import load_yaml_mapping
 from quadlib.indices import INDEX_NAMES
+from quadlib.simlink import f32
 from quadlib.params import CONTROLLERS, controller_params, gains_file_to_params
 from quadlib.vehicle import DEFAULT_VEHICLE
 
@@ -125,6 +126,19 @@ def mean_std(out: Path, controllers, seeds) -> dict:
     return res
 
 
+def on_bounds(out: Path, controller: str, seeds) -> dict:
+    """{gain: {"lower": n, "upper": n}}: in how many seeds' best gains it sits on a search bound."""
+    space = campaign.load_bounds(controller)
+    counts = {}
+    for s in seeds:
+        best = load_yaml_mapping(campaign_dir(out, controller, s) / "best.yaml")
+        for key, lo, hi in zip(space.keys, space.lower, space.upper):
+            side = "lower" if best[key] == f32(lo) else "upper" if best[key] == f32(hi) else None
+            if side:
+                counts.setdefault(key, {"lower": 0, "upper": 0})[side] += 1
+    return counts
+
+
 def results(out: Path, controllers=CONTROLLERS, seeds=SEEDS) -> dict:
     flights = fly_robustness(out, controllers, seeds)
     return {
@@ -133,6 +147,7 @@ def results(out: Path, controllers=CONTROLLERS, seeds=SEEDS) -> dict:
                              for s in seeds} for c in controllers},
         "best_seed": {c: best_seed(out, c, seeds) for c in controllers},
         "mean_std": mean_std(out, controllers, seeds),
+        "on_bounds": {c: on_bounds(out, c, seeds) for c in controllers},
         "robustness": {c: {slug: {"outcome": flights[(c, slug)]["outcome"],
                                   **{k: flights[(c, slug)][k] for k in INDEX_NAMES}}
                            for slug, _, _ in SCENARIOS} for c in controllers},
@@ -166,10 +181,16 @@ def tables(r: dict, seeds=SEEDS) -> str:
             f = r["robustness"][c][slug]
             rob.append(f"| {c if slug == 'nominal' else ''} | {label} | {f['outcome'].lower().replace('_', ' ')} | "
                        + " | ".join(_g(f[k]) for k in INDEX_NAMES) + " |")
+    bounds = ["| controller | gains on a search bound in the best of each seed (seeds at lower / upper) |", "|---|---|"]
+    for c in cs:
+        hits = r["on_bounds"][c]
+        bounds.append(f"| {c} | " + (", ".join(f"{k} ({v['lower']}/{v['upper']})" for k, v in hits.items()) or "none")
+                      + " |")
     return ("### Seed 0: best gains of each controller\n\n" + "\n".join(seed0)
             + f"\n\n### Mean ± standard deviation over seeds {seeds[0]}–{seeds[-1]} (sample std, n = {len(seeds)})\n\n"
             + "\n".join(spread)
             + "\n\n### Best total IAE of each campaign\n\n" + "\n".join(per_seed)
+            + "\n\n### Best gains on the search bounds\n\n" + "\n".join(bounds)
             + "\n\n### Robustness: each controller's best gains, true vehicle or sensors off-nominal\n\n"
             + "\n".join(rob) + "\n")
 

@@ -1,0 +1,78 @@
+"""The committed Results section holds together: its tables are the ones ``gcs reproduce``
+wrote, its mean ± std are those of the committed best flights (recomputed here with the
+standard library), the flight controller's default gains are the best campaign's, the
+robustness vehicles load with their disturbances, and ``gcs reproduce --check`` re-flies
+PID's seed-0 best gains on two real processes and gets the table's row to the last bit."""
+from __future__ import annotations
+
+import json
+import statistics
+import subprocess
+import sys
+from pathlib import Path
+
+import pytest
+
+from gcs import reproduce
+from quadlib.config import load_yaml_mapping
+from quadlib.indices import INDEX_NAMES
+from quadlib.params import CONTROLLERS
+from quadlib.vehicle import load_vehicle
+
+RESULTS = Path("results")
+committed = pytest.mark.skipif(not (RESULTS / "results.json").exists(), reason="no committed results yet")
+
+
+@pytest.fixture(scope="module")
+def res() -> dict:
+    return json.loads((RESULTS / "results.json").read_text())
+
+
+@committed
+def test_readme_results_tables_are_the_committed_ones():
+    readme = Path("README.md").read_text()
+    table_lines = [ln for ln in (RESULTS / "results.md").read_text().splitlines() if ln.startswith("|")]
+    assert len(table_lines) > 40
+    missing = [ln for ln in table_lines if ln not in readme]
+    assert not missing, f"README lacks {len(missing)} table lines, e.g. {missing[0]}"
+
+
+@committed
+def test_mean_and_std_are_those_of_the_committed_best_flights(res):
+    for c in CONTROLLERS:
+        flights = [json.loads((RESULTS / "campaigns" / f"{c}-seed{s}" / "best" / "summary.json").read_text())
+                   for s in reproduce.SEEDS]
+        for axis in reproduce.AXES:
+            for k in INDEX_NAMES:
+                values = [f["per_axis"][axis][k] for f in flights]
+                mean, std = res["mean_std"][c][axis][k]
+                assert mean == pytest.approx(statistics.fmean(values), rel=1e-12, abs=1e-300)
+                assert std == pytest.approx(statistics.stdev(values), rel=1e-9, abs=1e-15)
+        assert res["seed0"][c] == flights[0]["per_axis"]
+        best = min(range(len(flights)), key=lambda s: (flights[s]["iae"], s))
+        assert res["best_seed"][c] == reproduce.SEEDS[best]
+
+
+@committed
+@pytest.mark.parametrize("controller", CONTROLLERS)
+def test_flight_controller_defaults_are_the_best_campaigns_gains(res, controller):
+    seed = res["best_seed"][controller]
+    best = load_yaml_mapping(RESULTS / "campaigns" / f"{controller}-seed{seed}" / "best.yaml")
+    default = load_yaml_mapping(Path("fc/gains") / f"{controller}.yaml")
+    assert default == {k: v for k, v in best.items() if k != "controller"}
+
+
+def test_robustness_vehicles_load_with_their_disturbances(tmp_path):
+    for slug, _, dist in reproduce.SCENARIOS:
+        v = load_vehicle(reproduce.scenario_vehicle(tmp_path, slug, dist))
+        for key, value in dist.items():
+            assert getattr(v.disturbances, key) == (tuple(value) if isinstance(value, list) else value)
+        assert v.disturbances.active == bool(dist)
+
+
+@committed
+def test_check_refies_pid_seed0_over_mavlink_and_the_row_holds(tmp_path):
+    r = subprocess.run([sys.executable, "-m", "gcs", "reproduce", "--check", "--controllers", "pid"],
+                       capture_output=True, text=True, timeout=300)
+    assert r.returncode == 0, r.stdout + r.stderr
+    assert "the committed seed-0 rows hold" in r.stdout
