@@ -79,6 +79,20 @@ def test_a_worker_killed_mid_campaign_has_its_trial_reflown_and_the_result_holds
     assert result(out) == result(reference) and trials(out) == trials(reference)
 
 
+def test_a_lost_client_resumes_on_the_cluster_without_reflying_finished_trials(mission, reference, cluster,
+                                                                               tmp_path):
+    out = tmp_path / "lost"
+    proc = tune(mission, out, "--scheduler", cluster.address, wait=False)
+    log = wait_for_trials(out, 4)
+    proc.send_signal(signal.SIGKILL)
+    proc.wait()
+    done_before = len(log.read_text().splitlines())
+    assert 4 <= done_before < 9
+    stdout, _ = tune(mission, out, "--scheduler", cluster.address, "--resume")
+    assert result(out) == result(reference) and trials(out) == trials(reference)
+    assert f"({9 - done_before} missions flown now)" in stdout
+
+
 def test_a_trial_that_keeps_failing_stops_with_a_clear_error(cluster):
     from gcs import cluster as dask_cluster
     from gcs import missionfile
