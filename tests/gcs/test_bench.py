@@ -6,7 +6,7 @@ import json
 import subprocess
 import sys
 
-from tests.gcs.test_campaign import MISSION
+from tests.gcs.campaigns import MISSION
 
 
 def test_bench_runs_at_a_tiny_size(tmp_path):
