@@ -1,7 +1,8 @@
 """Each controller on the full-model simulator, in process (harness.closed_loop).
 
-Bounds are the measured values with a margin, stated per test; the SMC altitude offset
-is checked against its closed form.
+Bounds are the measured values with a margin, stated per test, for the hand-tuned gains
+in tests/fc/gains/ (fixed, so the bounds do not move when PSO results change the shipped
+defaults); the SMC altitude offset is checked against its closed form.
 """
 from __future__ import annotations
 
@@ -14,6 +15,7 @@ from fc.control import Controller, ControlModel, load_gains
 from harness import references as R
 from harness.closed_loop import ExitStatus, fly
 from quadlib.vehicle import load_vehicle
+from tests.fc import HAND_TUNED
 
 VEHICLE = load_vehicle()
 MODEL = ControlModel.from_params(VEHICLE)
@@ -21,12 +23,12 @@ LAWS = ["smc", "backstepping", "pid"]
 
 
 def controller(name):
-    return Controller(name, load_gains(name), MODEL, 0.004)
+    return Controller(name, load_gains(name, HAND_TUNED / f"{name}.yaml"), MODEL, 0.004)
 
 
 def smc_offset_m():
     """Inside the boundary layer at hover: U1 = mg = −β1 S7/ε4 → e7 = −ε4/K4 · mg/(mg+σ4)."""
-    g = load_gains("smc")
+    g = load_gains("smc", HAND_TUNED / "smc.yaml")
     mg = MODEL.m * MODEL.g
     return g.eps4 / g.K4 * mg / (mg + g.sigma4)
 

@@ -7,7 +7,7 @@ import numpy as np
 import pytest
 
 from fc.control import Controller, ControlModel, Reference, State, load_gains, mix
-from fc.control.gains import GAINS_DIR
+from tests.fc import HAND_TUNED
 from fc.control.mixer import forces_from_rotor_speeds, saturate
 from fc.control.outer import CommandFilter
 from quadlib.config import ConfigError
@@ -91,7 +91,7 @@ def test_non_finite_input_reports_a_fault_and_commands_a_safe_output(law, bad):
 ])
 def test_bad_gains_file_is_refused_naming_the_entry(tmp_path, law, edit, key, reason):
     path = tmp_path / "g.yaml"
-    path.write_text((GAINS_DIR / f"{law}.yaml").read_text().replace(*edit))
+    path.write_text((HAND_TUNED / f"{law}.yaml").read_text().replace(*edit))
     with pytest.raises(ConfigError) as err:
         load_gains(law, path)
     msg = str(err.value)
