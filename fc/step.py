@@ -1,16 +1,25 @@
 """One control period of the flight controller, pure: sample + reference → commands.
 
 The FC process and the in-process harness both call ``control_step``, so the two fly
-bit-identically given the same samples.
+bit-identically given the same samples. It runs the compiled kernel (fc.control.kernel)
+when numba is there and ``control_step_plain`` — the readable modules — otherwise, or
+when an input is not finite (the plain path reports the fault); the two give the same bits.
 """
 from __future__ import annotations
 
+import math
 from dataclasses import dataclass
 
-from fc.control import Controller, ControlOutput, Reference, mix
+import numpy as np
+
+from fc.control import Controller, ControlOutput, Reference, kernel, mix
+from fc.control.controller import Memory
 from fc.control.mixer import residual_speed
+from fc.control.types import State
 from fc.vehicle_state import control_state
 from quadlib.simlink import VehicleSample, f32s
+
+_NONE_FILTER = (0.0, math.nan) * 4   # the PID's INITIAL_MEMORY, None as NaN
 
 
 @dataclass(frozen=True)
@@ -20,9 +29,43 @@ class StepResult:
     state: object             # the control state the law saw
 
 
-def control_step(controller: Controller, sample: VehicleSample, ref: Reference, memory,
-                 last_controls=(0.0, 0.0, 0.0, 0.0)) -> StepResult:
+def control_step_plain(controller: Controller, sample: VehicleSample, ref: Reference, memory,
+                       last_controls=(0.0, 0.0, 0.0, 0.0)) -> StepResult:
     state = control_state(sample, residual_speed(last_controls, controller.model))
     out = controller.update(state, ref, memory)
     controls = f32s(mix(out.U, controller.model))
     return StepResult(controls=controls, output=out, state=state)
+
+
+class _Compiled:
+    """The kernel's constants and buffers for one controller."""
+
+    def __init__(self, controller: Controller):
+        self.k = kernel.consts(controller)
+        self.inp = np.zeros(kernel.N_IN)
+        self.out = np.zeros(kernel.N_OUT)
+        self.pid = controller.name == "pid"
+
+
+def control_step(controller: Controller, sample: VehicleSample, ref: Reference, memory,
+                 last_controls=(0.0, 0.0, 0.0, 0.0)) -> StepResult:
+    if not kernel.COMPILED:
+        return control_step_plain(controller, sample, ref, memory, last_controls)
+    c = controller.__dict__.get("_compiled")
+    if c is None:
+        c = controller.__dict__["_compiled"] = _Compiled(controller)
+    law = memory.law
+    c.inp[:kernel.N_IN] = (*sample.pos_ned_m, *sample.vel_ned_m_s, *sample.q_ned_frd, *sample.rates_frd_rad_s,
+                           *last_controls, *ref.pos_m, *ref.vel_m_s, *ref.acc_m_s2, ref.yaw_rad,
+                           ref.yaw_rate_rad_s, ref.yaw_acc_rad_s2, memory.filt is not None,
+                           *(memory.filt or (0.0,) * 4),
+                           *((_NONE_FILTER if law is None else tuple(math.nan if v is None else v for v in law))
+                             if c.pid else (0.0,) * 8))
+    kernel.step(c.k, c.inp, c.out)
+    o = c.out.tolist()
+    if o[kernel.FAULT]:
+        return control_step_plain(controller, sample, ref, memory, last_controls)
+    state = State(x=tuple(o[kernel.X:kernel.X + 12]), Omega_rad_s=o[kernel.OMEGA])
+    mem = Memory(tuple(o[kernel.OFILT:kernel.OFILT + 4]), tuple(o[kernel.OLMEM:kernel.OLMEM + 8]) if c.pid else None)
+    out = ControlOutput(U=tuple(o[:4]), memory=mem)
+    return StepResult(controls=tuple(o[kernel.CMD:kernel.CMD + 4]), output=out, state=state)

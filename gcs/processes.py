@@ -1,6 +1,7 @@
 """Start and stop a simulator + flight-controller pair as child processes."""
 from __future__ import annotations
 
+import collections
 import fcntl
 import os
 import signal
@@ -8,6 +9,7 @@ import socket
 import subprocess
 import sys
 import tempfile
+import threading
 import time
 from dataclasses import dataclass, field
 from pathlib import Path
@@ -15,6 +17,7 @@ from pathlib import Path
 from quadlib.simlink import fc_port, gcs_port, sim_port
 
 MAX_INSTANCE = 4000
+READY_TIMEOUT_S = 300.0
 
 
 def ports(instance: int) -> tuple[int, int, int]:
@@ -60,6 +63,28 @@ def claim_instance(start: int = 0) -> tuple[int, int]:
     raise RuntimeError("no free simulator instance: every port pair up to 4000 is taken")
 
 
+class _Tail:
+    """Drains a child's stderr (a full pipe would block the child) and keeps its last lines."""
+
+    def __init__(self, proc: subprocess.Popen, banner: str, keep: int = 20):
+        self.lines: collections.deque = collections.deque(maxlen=keep)
+        self.ready, self.done = threading.Event(), threading.Event()
+        threading.Thread(target=self._read, args=(proc.stderr, banner), daemon=True).start()
+
+    def _read(self, stream, banner: str) -> None:
+        try:
+            for line in stream:
+                self.lines.append(line.rstrip())
+                if line.startswith(banner):
+                    self.ready.set()
+        finally:
+            stream.close()
+            self.done.set()
+
+    def last(self) -> str:
+        return self.lines[-1] if self.lines else ""
+
+
 @dataclass
 class Pair:
     """``python -m sitl`` + ``python -m fc`` on one instance; a context manager."""
@@ -72,27 +97,36 @@ class Pair:
     sim_args: tuple = ()
     fc_args: tuple = ()
     procs: list = field(default_factory=list)
+    stderr: list = field(default_factory=list)
 
     @property
     def url(self) -> str:
         return f"udpin:127.0.0.1:{ports(self.instance)[1]}"
 
-    def start(self) -> "Pair":
+    def start(self, ready_timeout_s: float = READY_TIMEOUT_S) -> "Pair":
+        """Start both and return once each has said it is listening (the first run of a
+        fresh install compiles the numba kernels before that: tens of seconds)."""
         env = {**os.environ, "PYTHONUNBUFFERED": "1"}
         n, e, d = self.start_ned
         sim = [sys.executable, "-m", "sitl", "--instance", str(self.instance), "--start-ned", f"{n},{e},{d}",
                "--speedup", str(self.speedup), *self.sim_args]
         fc = [sys.executable, "-m", "fc", "--instance", str(self.instance), "--controller", self.controller,
               "--log-dir", str(self.log_dir), *self.fc_args]
-        for cmd in (sim, fc):
-            self.procs.append(subprocess.Popen(cmd, stdout=subprocess.DEVNULL, stderr=subprocess.PIPE, text=True,
-                                               env=env, start_new_session=True))
-        time.sleep(0.05)
-        for p in self.procs:
-            if p.poll() is not None:
-                err = p.stderr.read().strip().splitlines()
-                self.stop()
-                raise RuntimeError(err[-1] if err else f"{p.args[2]} exited with status {p.returncode}")
+        for cmd, banner in ((sim, "sitl: instance"), (fc, "fc: instance")):
+            proc = subprocess.Popen(cmd, stdout=subprocess.DEVNULL, stderr=subprocess.PIPE, text=True,
+                                    env=env, start_new_session=True)
+            self.procs.append(proc)
+            self.stderr.append(_Tail(proc, banner))
+        deadline = time.monotonic() + ready_timeout_s
+        for proc, tail in zip(self.procs, self.stderr):
+            while not tail.ready.wait(0.05):
+                if proc.poll() is not None or time.monotonic() > deadline:
+                    tail.done.wait(1.0)
+                    why = tail.last() or (f"{proc.args[2]} exited with status {proc.returncode}"
+                                          if proc.poll() is not None else
+                                          f"{proc.args[2]} not listening after {ready_timeout_s:g} s")
+                    self.stop()
+                    raise RuntimeError(why)
         return self
 
     def alive(self) -> bool:
@@ -108,9 +142,10 @@ class Pair:
             except subprocess.TimeoutExpired:
                 p.kill()
                 p.wait()
-            if p.stderr:
-                p.stderr.close()
+        for t in self.stderr:
+            t.done.wait(1.0)
         self.procs.clear()
+        self.stderr.clear()
 
     def __enter__(self) -> "Pair":
         return self.start()

@@ -10,14 +10,7 @@ import math
 
 import numpy as np
 
-try:
-    from numba import njit
-    COMPILED = True
-except ImportError:  # pragma: no cover - numba is a dependency; this keeps a broken install working
-    COMPILED = False
-
-    def njit(*args, **kwargs):
-        return (lambda f: f) if not args or not callable(args[0]) else args[0]
+from quadlib.jit import njit
 
 # Layout of the constants array
 M_, G_, L_, C_, D_, JR_, TAU_, RGX, RGY, RGZ, DLIN, DQUAD = range(12)
