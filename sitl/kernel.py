@@ -119,9 +119,21 @@ def rk4_step(x, cmd, h, k, wind):
     x[6] *= nrm; x[7] *= nrm; x[8] *= nrm; x[9] *= nrm
 
 
+@njit(cache=True)
+def rk4_steps(x, cmd, h, k, wind, n):
+    """Up to ``n`` rk4_step calls in still air; stops after the step that takes the vehicle
+    below the ground (the caller handles the contact). Returns the steps taken."""
+    for j in range(n):
+        rk4_step(x, cmd, h, k, wind)
+        if x[2] < 0.0:
+            return j + 1
+    return n
+
+
 def warm_up() -> None:
     """Compile (or load from numba's cache) before the first real step, so that cost is paid
     at start-up and never mid-flight, where the FC would take the pause for a lost link."""
     x = np.zeros(17)
     x[6] = 1.0
     rk4_step(x, np.zeros(4), 0.001, np.zeros(N_CONST), np.zeros(3))
+    rk4_steps(x, np.zeros(4), 0.001, np.zeros(N_CONST), np.zeros(3), 1)

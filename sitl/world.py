@@ -78,11 +78,18 @@ class SimVehicle:
         cmd = np.array(self.saturate(omega_cmd))
         if self.body.tau_motor_s <= 0.0:
             self.x[13:17] = cmd
-        for _ in range(n):
+        while n > 0:
             if self.contact is Contact.CRASHED:
                 self.x[13:17] = (0.0, 0.0, 0.0, 0.0)
                 return
+            if self.contact is Contact.AIRBORNE and self.params.disturbances.gust_std_m_s <= 0.0:
+                # still air, in flight: the steps run in one compiled loop (the same rk4_step calls)
+                n -= kernel.rk4_steps(self.x, cmd, h, self._k, self._still_air, n)
+                if self.x[2] < 0.0:
+                    self._touch_ground()
+                continue
             self._physics_step(cmd, h)
+            n -= 1
 
     def _physics_step(self, cmd, h: float) -> None:
         wind = self._wind(h)
