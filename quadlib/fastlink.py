@@ -41,11 +41,8 @@ FAST = {ODOMETRY.id: ODOMETRY, EXT_STATE.id: EXT_STATE, HIL_CONTROLS.id: HIL_CON
 
 def frame(mav, msg: _Msg, *fields) -> bytes:
     """One MAVLink 2 frame, sequence and ids from the pymavlink object ``mav``."""
-    payload = msg.struct.pack(*fields)
+    payload = msg.struct.pack(*fields).rstrip(b"\0") or b"\0"   # MAVLink 2 drops trailing zeros, keeps one byte
     n = len(payload)
-    while n > 1 and payload[n - 1] == 0:
-        n -= 1
-    payload = payload[:n]
     head = HEADER.pack(MAGIC, n, 0, 0, mav.seq, mav.srcSystem, mav.srcComponent, msg.id & 0xFFFF, msg.id >> 16)
     mav.seq = (mav.seq + 1) % 256
     body = head[1:] + payload

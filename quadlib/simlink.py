@@ -16,6 +16,8 @@ from __future__ import annotations
 import struct
 from dataclasses import dataclass
 
+from quadlib import fastlink
+
 SIM_PORT_BASE = 9002
 SIM_SYSTEM_ID = 1
 SIM_COMPONENT_ID = 25          # MAV_COMP_ID_USER1: the vehicle simulator
@@ -109,8 +111,6 @@ ON_GROUND, IN_AIR = 1, 2        # MAV_LANDED_STATE
 
 def encode_sample(mav, s: VehicleSample) -> bytes:
     """ODOMETRY + EXTENDED_SYS_STATE, concatenated in one datagram (quadlib.fastlink)."""
-    from quadlib import fastlink
-
     odo = fastlink.frame(mav, fastlink.ODOMETRY, s.time_usec, *s.pos_ned_m, *s.q_ned_frd, *s.vel_ned_m_s,
                          *s.rates_frd_rad_s, *_NAN21, *_NAN21, _LOCAL_NED, _LOCAL_NED, 0, _ESTIMATOR_NAIVE,
                          QUALITY_CRASHED if s.crashed else QUALITY_OK)
@@ -138,6 +138,4 @@ _ZEROS12 = (0.0,) * 12
 
 def encode_controls(mav, time_usec: int, controls) -> bytes:
     """HIL_ACTUATOR_CONTROLS answering the state stamped ``time_usec``."""
-    from quadlib import fastlink
-
     return fastlink.frame(mav, fastlink.HIL_CONTROLS, time_usec, LOCKSTEP_FLAG, *controls, *_ZEROS12, 0)
