@@ -130,6 +130,26 @@ def rk4_steps(x, cmd, h, k, wind, n):
     return n
 
 
+_S = math.sqrt(0.5)
+
+
+@njit(cache=True)
+def state_sample(x, out):
+    """The noise-free report of telemetry.sample: NED position, NED velocity, NED/FRD
+    quaternion, FRD rates, each rounded to float32, into out[0:13] (the same expressions
+    as quadlib.frames, in the same order)."""
+    w, qx, qy, qz = x[6], x[7], x[8], x[9]
+    R0, R1, R2 = 1 - 2 * (qy * qy + qz * qz), 2 * (qx * qy - w * qz), 2 * (qx * qz + w * qy)
+    R3, R4, R5 = 2 * (qx * qy + w * qz), 1 - 2 * (qx * qx + qz * qz), 2 * (qy * qz - w * qx)
+    R6, R7, R8 = 2 * (qx * qz - w * qy), 2 * (qy * qz + w * qx), 1 - 2 * (qx * qx + qy * qy)
+    u, v, ww = x[3], x[4], x[5]
+    ve, vn, vu = R0 * u + R1 * v + R2 * ww, R3 * u + R4 * v + R5 * ww, R6 * u + R7 * v + R8 * ww
+    vals = (x[1], x[0], -x[2], vn, ve, -vu, _S * (w + qz), _S * (qx + qy), _S * (qx - qy), _S * (w - qz),
+            x[10], -x[11], -x[12])
+    for j in range(13):
+        out[j] = np.float32(vals[j])
+
+
 def warm_up() -> None:
     """Compile (or load from numba's cache) before the first real step, so that cost is paid
     at start-up and never mid-flight, where the FC would take the pause for a lost link."""
@@ -137,3 +157,4 @@ def warm_up() -> None:
     x[6] = 1.0
     rk4_step(x, np.zeros(4), 0.001, np.zeros(N_CONST), np.zeros(3))
     rk4_steps(x, np.zeros(4), 0.001, np.zeros(N_CONST), np.zeros(3), 1)
+    state_sample(x, np.zeros(13))

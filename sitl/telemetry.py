@@ -8,6 +8,7 @@ import numpy as np
 
 from quadlib import frames
 from quadlib.simlink import VehicleSample, f32s
+from sitl import kernel
 from sitl.world import Contact, SimVehicle
 
 
@@ -17,6 +18,21 @@ def noise_generator(vehicle: SimVehicle) -> np.random.Generator:
 
 
 def sample(vehicle: SimVehicle, time_usec: int, rng: np.random.Generator | None = None) -> VehicleSample:
+    """The report of the state at ``time_usec``; compiled (sitl.kernel.state_sample, the
+    same bits as sample_plain) unless the vehicle file asks for noise."""
+    dist = vehicle.params.disturbances
+    if rng is not None and (dist.noise_position_std_m or dist.noise_velocity_std_m_s
+                            or dist.noise_attitude_std_rad or dist.noise_rate_std_rad_s):
+        return sample_plain(vehicle, time_usec, rng)
+    out = np.empty(13)
+    kernel.state_sample(vehicle.x, out)
+    v = out.tolist()
+    return VehicleSample(time_usec=time_usec, pos_ned_m=tuple(v[0:3]), vel_ned_m_s=tuple(v[3:6]),
+                         q_ned_frd=tuple(v[6:10]), rates_frd_rad_s=tuple(v[10:13]),
+                         landed=vehicle.contact is not Contact.AIRBORNE, crashed=vehicle.contact is Contact.CRASHED)
+
+
+def sample_plain(vehicle: SimVehicle, time_usec: int, rng: np.random.Generator | None = None) -> VehicleSample:
     x = vehicle.x.tolist()
     R = frames.rotation_from_quat(*x[6:10])
     u, v, w = x[3], x[4], x[5]

@@ -117,3 +117,19 @@ def test_reset_restores_state_and_generators_bit_for_bit():
     v.reset()
     v.advance((1.1 * HOVER,) * 4, 2.0)
     assert list(v.x) == first
+
+
+def test_compiled_state_report_equals_the_plain_one_bit_for_bit():
+    """GIVEN random states (attitudes all round the sphere, any velocity and rates) THEN the
+    compiled report (sitl.kernel.state_sample) carries the plain path's float32 values."""
+    import struct
+
+    rng = np.random.default_rng(5)
+    v = SimVehicle(load_vehicle(), start_position_m=(0.0, 0.0, 1.0))
+    for _ in range(2000):
+        q = rng.normal(size=4)
+        v.x[:] = np.concatenate([rng.normal(0, 5, 6), q / np.linalg.norm(q), rng.normal(0, 3, 3), rng.uniform(0, 320, 4)])
+        a, b = telemetry.sample(v, 7, None), telemetry.sample_plain(v, 7, None)
+        flat = lambda s: (*s.pos_ned_m, *s.vel_ned_m_s, *s.q_ned_frd, *s.rates_frd_rad_s)  # noqa: E731
+        assert struct.pack("<13d", *flat(a)) == struct.pack("<13d", *flat(b))
+        assert (a.landed, a.crashed, a.time_usec) == (b.landed, b.crashed, b.time_usec)
