@@ -172,7 +172,11 @@ def cmd_reproduce(args) -> int:
             print(f"DIFFERENT {d}")
         print("the committed seed-0 rows hold" if not diffs else f"{len(diffs)} numbers differ from {committed}")
         return 0 if not diffs else 1
-    seeds = tuple(int(s) for s in args.seeds.split(","))
+    try:
+        seeds = tuple(int(s) for s in args.seeds.split(","))
+    except ValueError:
+        print(f"gcs: --seeds: expected comma-separated integers, got {args.seeds!r}", file=sys.stderr)
+        return 2
     out = Path(args.out)
     t0 = time.monotonic()
     try:

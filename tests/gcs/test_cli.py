@@ -77,3 +77,14 @@ def test_report_tables_the_four_indices_and_overlays_the_figures(flown, tmp_path
     assert "| IAE | ISE | ITAE | ITSE |" in md and "backstepping" in md
     assert f"| {s['per_axis']['total']['iae']:.4f} |" in md
     assert (tmp_path / "rep" / "path3d.png").exists() and (tmp_path / "rep" / "indices.png").exists()
+
+
+@pytest.mark.parametrize("args, words", [
+    (["--controllers", "pid,lqr"], "--controllers: unknown lqr"),
+    (["--seeds", "0,one"], "--seeds: expected comma-separated integers"),
+])
+def test_reproduce_refuses_bad_arguments_in_one_line(args, words, tmp_path):
+    r = subprocess.run([sys.executable, "-m", "gcs", "reproduce", "--out", str(tmp_path / "r"), *args],
+                       capture_output=True, text=True, timeout=60)
+    assert r.returncode == 2 and words in r.stderr and r.stderr.count("\n") == 1
+    assert not (tmp_path / "r").exists()
