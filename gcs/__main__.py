@@ -180,7 +180,8 @@ def cmd_reproduce(args) -> int:
     out = Path(args.out)
     t0 = time.monotonic()
     try:
-        r = reproduce.reproduce(out, args.workers or os.cpu_count() or 1, controllers, seeds, args.scheduler)
+        r = reproduce.reproduce(out, args.workers or os.cpu_count() or 1, controllers, seeds, args.scheduler,
+                                dict(particles=args.particles, iterations=args.iterations))
     except KeyboardInterrupt:
         print(f"interrupted; run the same command again to continue (finished work is kept in {out}/)",
               file=sys.stderr)
@@ -268,6 +269,8 @@ def main(argv=None) -> int:
     s.add_argument("--seeds", default="0,1,2,3,4", help="comma-separated PSO seeds (default 0,1,2,3,4)")
     s.add_argument("--workers", type=_positive_int, help="parallel pairs per campaign (default: one per core)")
     s.add_argument("--scheduler", help="fly the campaigns on a Dask cluster (see tune)")
+    s.add_argument("--particles", type=_positive_int, default=10, help="10, the paper's (smaller: smoke tests)")
+    s.add_argument("--iterations", type=_positive_int, default=50, help="50, the paper's (smaller: smoke tests)")
     s.add_argument("--check", action="store_true", help="only re-fly the committed seed-0 best gains and compare")
     s.add_argument("--results", default="results", help="the committed results (default results/)")
     s.set_defaults(func=cmd_reproduce)

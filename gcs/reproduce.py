@@ -56,7 +56,8 @@ def campaign_dir(out: Path, controller: str, seed: int) -> Path:
     return out / "campaigns" / f"{controller}-seed{seed}"
 
 
-def run_campaigns(out: Path, controllers, seeds, workers: int, scheduler: str | None = None) -> dict:
+def run_campaigns(out: Path, controllers, seeds, workers: int, scheduler: str | None = None,
+                  pso: dict = PAPER_PSO) -> dict:
     """Each (controller, seed) campaign not yet finished in ``out``; returns wall seconds per campaign run now."""
     mission = missionfile.load(MISSION)
     todo = [(c, s) for c in controllers for s in seeds if not (campaign_dir(out, c, s) / "result.json").exists()]
@@ -69,7 +70,7 @@ def run_campaigns(out: Path, controllers, seeds, workers: int, scheduler: str | 
             from gcs import cluster
             pool = cluster.DaskPool(scheduler, c, mission)
         t0 = time.monotonic()
-        campaign.run(c, mission, campaign.load_bounds(c), PSOConfig(**PAPER_PSO, seed=s), d, workers,
+        campaign.run(c, mission, campaign.load_bounds(c), PSOConfig(**pso, seed=s), d, workers,
                      resume=(d / "campaign.json").exists(), pool=pool)
         timing[f"{c}-seed{s}"] = time.monotonic() - t0
     return timing
@@ -229,9 +230,11 @@ def default_gains(out: Path, controller: str, seeds) -> str:
     return "\n".join(lines) + "\n"
 
 
-def reproduce(out: Path, workers: int, controllers=CONTROLLERS, seeds=SEEDS, scheduler: str | None = None) -> dict:
-    """Everything of the Results section into ``out``; returns what results.json holds."""
-    timing = run_campaigns(out, controllers, seeds, workers, scheduler)
+def reproduce(out: Path, workers: int, controllers=CONTROLLERS, seeds=SEEDS, scheduler: str | None = None,
+              pso: dict = PAPER_PSO) -> dict:
+    """Everything of the Results section into ``out``; returns what results.json holds.
+    ``pso`` other than the paper's (10 × 50) is for smoke tests."""
+    timing = run_campaigns(out, controllers, seeds, workers, scheduler, pso)
     r = results(out, controllers, seeds)
     figures(out, r, seeds)
     (out / "gains").mkdir(exist_ok=True)

@@ -76,3 +76,25 @@ def test_check_refies_pid_seed0_over_mavlink_and_the_row_holds(tmp_path):
                        capture_output=True, text=True, timeout=300)
     assert r.returncode == 0, r.stdout + r.stderr
     assert "the committed seed-0 rows hold" in r.stdout
+
+
+def test_one_command_recreates_tables_figures_and_gains_and_a_rerun_keeps_finished_work(tmp_path):
+    """GIVEN a tiny PSO (2 particles x 1 iteration), one controller, two seeds WHEN
+    ``gcs reproduce`` runs from nothing THEN it writes campaigns, robustness flights, tables,
+    figures and a gains file; run again, it flies nothing and writes the same numbers."""
+    out = tmp_path / "r"
+    cmd = [sys.executable, "-m", "gcs", "reproduce", "--out", str(out), "--controllers", "pid", "--seeds", "0,1",
+           "--particles", "2", "--iterations", "1", "--workers", "2"]
+    first = subprocess.run(cmd, capture_output=True, text=True, timeout=600)
+    assert first.returncode == 0, first.stderr
+    for f in ("results.md", "results.json", "gains/pid.yaml", "figures/path3d.png", "figures/errors.png",
+              "figures/indices.png", "figures/convergence.png", "figures/indices_mean_std.png",
+              "campaigns/pid-seed1/best.yaml", "robustness/pid-wind/summary.json",
+              "robustness/vehicles/os4-noise.yaml"):
+        assert (out / f).exists(), f
+    r = json.loads((out / "results.json").read_text())
+    assert set(r["robustness"]["pid"]) == {slug for slug, _, _ in reproduce.SCENARIOS}
+    assert r["robustness"]["pid"]["nominal"]["iae"] == min(r["best_fitness"]["pid"].values())
+    again = subprocess.run(cmd, capture_output=True, text=True, timeout=600)
+    assert again.returncode == 0 and "[campaign" not in again.stderr and "[robustness]" not in again.stderr
+    assert json.loads((out / "results.json").read_text()) == r
