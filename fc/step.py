@@ -51,9 +51,9 @@ def control_step(controller: Controller, sample: VehicleSample, ref: Reference, 
                  last_controls=(0.0, 0.0, 0.0, 0.0)) -> StepResult:
     if not kernel.COMPILED:
         return control_step_plain(controller, sample, ref, memory, last_controls)
-    c = controller.__dict__.get("_compiled")
+    c = controller.compiled
     if c is None:
-        c = controller.__dict__["_compiled"] = _Compiled(controller)
+        c = controller.compiled = _Compiled(controller)
     law = memory.law
     c.inp[:kernel.N_IN] = (*sample.pos_ned_m, *sample.vel_ned_m_s, *sample.q_ned_frd, *sample.rates_frd_rad_s,
                            *last_controls, *ref.pos_m, *ref.vel_m_s, *ref.acc_m_s2, ref.yaw_rad,

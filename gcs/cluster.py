@@ -11,6 +11,7 @@ extra; nothing on the local path imports this module.
 """
 from __future__ import annotations
 
+import functools
 import hashlib
 import itertools
 import tempfile
@@ -27,6 +28,7 @@ _index = itertools.count()
 _index_lock = threading.Lock()
 
 
+@functools.lru_cache(maxsize=1)
 def code_fingerprint() -> str:
     """SHA-256 over the source of every quadtune package: client and workers must agree."""
     root = Path(__file__).resolve().parent.parent
@@ -55,20 +57,10 @@ def _worker(controller: str, mission: Mission) -> Worker:
 def fly_trial(controller: str, mission: Mission, params: dict, timeout_s: float, fingerprint: str,
               keep_data: bool = False):
     """Runs on a Dask worker: one trial on this thread's pair, as Worker.fly."""
-    if fingerprint != _fingerprint():
+    if fingerprint != code_fingerprint():
         raise CampaignError("this Dask worker runs different quadtune code from the client: "
                             "install the same version on every machine")
     return _worker(controller, mission).fly(params, timeout_s, keep_data)
-
-
-_cached_fingerprint = None
-
-
-def _fingerprint() -> str:
-    global _cached_fingerprint
-    if _cached_fingerprint is None:
-        _cached_fingerprint = code_fingerprint()
-    return _cached_fingerprint
 
 
 class DaskPool:
@@ -81,7 +73,7 @@ class DaskPool:
         except ImportError:
             raise CampaignError("--scheduler needs Dask: pip install 'quadtune[cluster]'") from None
         self.controller, self.mission = controller, mission
-        self.fingerprint = _fingerprint()
+        self.fingerprint = code_fingerprint()
         try:
             self.client = Client(address, timeout=connect_timeout_s, set_as_default=False)
         except Exception as exc:  # noqa: BLE001 - Dask raises OSError, TimeoutError or ValueError here

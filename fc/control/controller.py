@@ -46,6 +46,7 @@ class Controller:
         self.name, self.gains, self.model, self.dt_s = name, gains, model, dt_s
         self._law = law
         self._filter = outer.CommandFilter(gains.outer_loop.filter_omega_rad_s, dt_s)
+        self.compiled = None   # the compiled step's constants and buffers (fc.step), made on first use
 
     def initial_memory(self) -> Memory:
         return Memory()
