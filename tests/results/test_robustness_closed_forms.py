@@ -2,7 +2,7 @@
 gains flown in process on the off-nominal vehicles of ``gcs reproduce``, with the
 controller keeping the nominal model. Mid-flight, where the figure-8 asks for no climb:
 - true mass +20 %: the steady altitude error each law leaves without integral action,
-  PID  e = 0.2 m g / P_z (its hover feed-forward uses the nominal mass; I_z = 0 only),
+  PID  e = 0.2 m g / P_z (its hover feed-forward uses the nominal mass; less with I_z > 0),
   backstepping  e = 0.2 g / (1 + α7 α8)  (z7 + g − α7(z8 + α7 z7) − α8 z8 = 1.2 g, z8 = −α7 z7),
   SMC  e = ε4/K4 · 1.2 m g / (m g + σ4)  (inside the boundary layer, eq 30);
 - 2 m/s wind: the outer loop (eq 42) is PD, so the drag k w is held by a position error
@@ -47,9 +47,10 @@ def test_mass_plus_20_percent_altitude_offset_is_the_closed_form(controller):
     g = {p: store.values[p] for p in store.values}
     mg = NOMINAL.mass_kg * NOMINAL.gravity_m_s2
     if controller == "pid":
-        if g["PID_Z_I"] != 0.0:
-            pytest.skip("the tuned PID has altitude integral action: no steady offset to compare")
         expected = 0.2 * mg / g["PID_Z_P"]
+        if g["PID_Z_I"] != 0.0:   # integral action: the offset it would have is being worked off
+            assert 0.0 < mean_error(d, "z") < 0.9 * expected
+            return
     elif controller == "backstepping":
         expected = 0.2 * NOMINAL.gravity_m_s2 / (1.0 + g["BS_A7"] * g["BS_A8"])
     else:
