@@ -102,8 +102,7 @@ def fly_robustness(out: Path, controllers, seeds) -> dict:
     flights = {}
     for c in controllers:
         s = best_seed(out, c, seeds)
-        gains_path = campaign_dir(out, c, s) / "best.yaml"
-        gains = gains_file_to_params(c, load_yaml_mapping(gains_path), str(gains_path))
+        gains = _best_gains(out, c, seeds)
         for slug, label, dist in SCENARIOS:
             d = out / "robustness" / f"{c}-{slug}"
             if not (d / "flight.csv").exists():   # the log is not committed: a fresh clone re-flies it
@@ -115,6 +114,37 @@ def fly_robustness(out: Path, controllers, seeds) -> dict:
                 shutil.rmtree(d / "fc-logs", ignore_errors=True)
             flights[(c, slug)] = json.loads((d / "summary.json").read_text())
     return flights
+
+
+# The shared outer loop (eq 42: kp = 2, kd = 1) is not among the tuned gains (Table 1).
+# Flying each law's tuned gains under stiffer outer loops shows how much of the ranking it sets.
+OUTER_LOOPS = ((2.0, 1.0), (4.0, 2.0), (4.0, 4.0), (9.0, 6.0))
+
+
+def _best_gains(out: Path, controller: str, seeds) -> dict:
+    path = campaign_dir(out, controller, best_seed(out, controller, seeds)) / "best.yaml"
+    return gains_file_to_params(controller, load_yaml_mapping(path), str(path))
+
+
+def fly_outer_loops(out: Path, controllers, seeds) -> dict:
+    """{controller: {"kp/kd": summary}}: the best gains with each outer loop of OUTER_LOOPS."""
+    mission = missionfile.load(MISSION)
+    res = {}
+    for c in controllers:
+        for kp, kd in OUTER_LOOPS:
+            d = out / "outer-loop" / f"{c}-kp{kp:g}-kd{kd:g}"
+            if not (d / "summary.json").exists():
+                say(f"[outer loop] {c}: kp {kp:g}, kd {kd:g}")
+                summary, data = flying.fly_on_new_pair(mission, c, {**_best_gains(out, c, seeds), "POS_KP": kp,
+                                                                    "POS_KD": kd}, d / "fc-logs")
+                d.mkdir(parents=True, exist_ok=True)
+                summary.pop("fc_log")
+                (d / "summary.json").write_text(json.dumps(summary, indent=2, sort_keys=True) + "\n")
+                shutil.rmtree(d / "fc-logs", ignore_errors=True)
+            s = json.loads((d / "summary.json").read_text())
+            res.setdefault(c, {})[f"{kp:g}/{kd:g}"] = {"outcome": s["outcome"], "iae": s["iae"],
+                                                      **{f"iae_{a}": s["per_axis"][a]["iae"] for a in "xyz"}}
+    return res
 
 
 def mean_std(out: Path, controllers, seeds) -> dict:
@@ -149,6 +179,7 @@ def results(out: Path, controllers=CONTROLLERS, seeds=SEEDS) -> dict:
         "best_seed": {c: best_seed(out, c, seeds) for c in controllers},
         "mean_std": mean_std(out, controllers, seeds),
         "on_bounds": {c: on_bounds(out, c, seeds) for c in controllers},
+        "outer_loop": fly_outer_loops(out, controllers, seeds),
         "robustness": {c: {slug: {"outcome": flights[(c, slug)]["outcome"],
                                   **{k: flights[(c, slug)][k] for k in INDEX_NAMES}}
                            for slug, _, _ in SCENARIOS} for c in controllers},
@@ -187,11 +218,21 @@ def tables(r: dict, seeds=SEEDS) -> str:
         hits = r["on_bounds"][c]
         bounds.append(f"| {c} | " + (", ".join(f"{k} ({v['lower']}/{v['upper']})" for k, v in hits.items()) or "none")
                       + " |")
+    keys = [f"{kp:g}/{kd:g}" for kp, kd in OUTER_LOOPS]
+    outer = ["| controller | " + " | ".join(f"kp/kd = {k}" for k in keys) + " |", "|---|" + "---:|" * len(keys)]
+    for c in cs:
+        cells = []
+        for k in keys:
+            f = r["outer_loop"][c][k]
+            cells.append(f"{f['iae']:.4f}" + ("" if f["outcome"] == "COMPLETED" else f" ({f['outcome'].lower()})"))
+        outer.append(f"| {c} | " + " | ".join(cells) + " |")
     return ("### Seed 0: best gains of each controller\n\n" + "\n".join(seed0)
             + f"\n\n### Mean ± standard deviation over seeds {seeds[0]}–{seeds[-1]} (sample std, n = {len(seeds)})\n\n"
             + "\n".join(spread)
             + "\n\n### Best total IAE of each campaign\n\n" + "\n".join(per_seed)
             + "\n\n### Best gains on the search bounds\n\n" + "\n".join(bounds)
+            + "\n\n### The outer loop's share: each law's best gains, total IAE with stiffer outer loops\n\n"
+            + "\n".join(outer)
             + "\n\n### Robustness: each controller's best gains, true vehicle or sensors off-nominal\n\n"
             + "\n".join(rob) + "\n")
 

@@ -95,6 +95,9 @@ def test_one_command_recreates_tables_figures_and_gains_and_a_rerun_keeps_finish
     r = json.loads((out / "results.json").read_text())
     assert set(r["robustness"]["pid"]) == {slug for slug, _, _ in reproduce.SCENARIOS}
     assert r["robustness"]["pid"]["nominal"]["iae"] == min(r["best_fitness"]["pid"].values())
+    assert r["outer_loop"]["pid"]["2/1"]["iae"] == r["robustness"]["pid"]["nominal"]["iae"]   # the paper's loop
+    assert len(r["outer_loop"]["pid"]) == len(reproduce.OUTER_LOOPS)
     again = subprocess.run(cmd, capture_output=True, text=True, timeout=600)
-    assert again.returncode == 0 and "[campaign" not in again.stderr and "[robustness]" not in again.stderr
+    assert again.returncode == 0
+    assert not any(f"[{step}" in again.stderr for step in ("campaign", "robustness", "outer loop"))
     assert json.loads((out / "results.json").read_text()) == r
