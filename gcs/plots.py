@@ -44,7 +44,7 @@ def path_3d(flights: dict, out: Path) -> Path:
     return _save(fig, out)
 
 
-def errors(flights: dict, out: Path) -> Path:
+def errors(flights: dict, out: Path, title: str = "Tracking errors (paper Figs. 5–7)") -> Path:
     fig, axes = plt.subplots(3, 1, figsize=(8, 7), sharex=True)
     for label, d in flights.items():
         t = d[:, COL["t_s"]]
@@ -52,7 +52,7 @@ def errors(flights: dict, out: Path) -> Path:
             ax.plot(t, d[:, COL[a]] - d[:, COL[b]], lw=1, label=label)
             ax.set_ylabel(f"e_{name} (m)")
             ax.grid(True, alpha=0.3)
-    axes[0].set_title("Tracking errors (paper Figs. 5–7)")
+    axes[0].set_title(title)
     axes[0].legend(loc="upper right")
     axes[-1].set_xlabel("t (s)")
     return _save(fig, out)

@@ -245,6 +245,9 @@ def figures(out: Path, r: dict, seeds=SEEDS) -> list[Path]:
     flights = {f"{c} (seed {r['best_seed'][c]})": flightlog.read(out / "robustness" / f"{c}-nominal" / "flight.csv")[0]
                for c in r["seed0"]}
     paths = plots.flight_figures(flights, fig_dir)
+    for slug, label, _ in SCENARIOS[1:]:
+        off = {c: flightlog.read(out / "robustness" / f"{c}-{slug}" / "flight.csv")[0] for c in r["seed0"]}
+        paths.append(plots.errors(off, fig_dir / f"errors_{slug}.png", f"Tracking errors, {label}"))
     hist = {c: {s: json.loads((campaign_dir(out, c, s) / "result.json").read_text())["convergence"] for s in seeds}
             for c in r["seed0"]}
     paths.append(plots.convergence_by_controller(hist, fig_dir / "convergence.png"))
