@@ -1,16 +1,15 @@
 # PSO search bounds for PID (paper section 3.3): key: [lower, upper].
-# Roll/pitch: phi'' = 30.7 U2, so P in [0.2, 8] N/rad spans w_n from 2.5 to 16 rad/s;
-# D up to 1.5 N*s/rad gives up to twice critical damping at the top. Yaw: psi'' = 76.9 U4.
-# Altitude: z'' = U1/m - g around the hover feed-forward (m = 0.65 kg).
-P_phi: [0.2, 8.0]       # N/rad
-I_phi: [0.0, 3.0]       # N/(rad*s)
-D_phi: [0.02, 1.5]      # N*s/rad
-P_theta: [0.2, 8.0]     # N/rad
-I_theta: [0.0, 3.0]     # N/(rad*s)
-D_theta: [0.02, 1.5]    # N*s/rad
-P_psi: [0.02, 2.0]      # N*m/rad
-I_psi: [0.0, 0.5]       # N*m/(rad*s)
-D_psi: [0.005, 0.5]     # N*m*s/rad
-P_z: [0.5, 20.0]        # N/m
-I_z: [0.0, 10.0]        # N/(m*s)
-D_z: [0.2, 10.0]        # N*s/m
+# Roll/pitch: phi'' = b1 U2 with b1 = l/Ix = 30.7 1/(kg*m), yaw: psi'' = U4/Iz = 76.9 U4,
+# altitude: z'' = U1/m - g around the hover feed-forward (m = 0.65 kg).
+P_phi: [0.2, 8.0]       # N/rad: w_n = sqrt(30.7 P) from 2.5 rad/s (sluggish) to 16 rad/s (a 16th of 250 Hz)
+I_phi: [0.0, 3.0]       # N/(rad*s): 0 = none; 3 with the top P puts the integral zero I/P at 0.4 rad/s
+D_phi: [0.02, 1.5]      # N*s/rad: damping ratio 30.7 D / (2 w_n) from 0.12 (bottom P) to 1.5 (top P)
+P_theta: [0.2, 8.0]     # N/rad: as roll (symmetric airframe, Iy = Ix)
+I_theta: [0.0, 3.0]     # N/(rad*s): as roll
+D_theta: [0.02, 1.5]    # N*s/rad: as roll
+P_psi: [0.02, 2.0]      # N*m/rad: w_n = sqrt(76.9 P) from 1.2 to 12 rad/s; the yaw reference is constant
+I_psi: [0.0, 0.5]       # N*m/(rad*s): 0 = none; small, the yaw torque range near hover is about 0.15 N*m
+D_psi: [0.005, 0.5]     # N*m*s/rad: damping ratio 76.9 D / (2 w_n) from 0.15 to 1.5
+P_z: [0.5, 20.0]        # N/m: w_n = sqrt(P/m) from 0.9 to 5.5 rad/s; 20 N/m asks full thrust margin (6.4 N) at 0.3 m
+I_z: [0.0, 10.0]        # N/(m*s): 0 = none (the feed-forward holds the weight); up to a zero at 0.5 rad/s
+D_z: [0.2, 10.0]        # N*s/m: damping ratio D / (2 m w_n) from 0.17 (bottom P) to 1.4 (top P)
