@@ -41,6 +41,7 @@ MODE_NAMES = {SUB_TAKEOFF: "TAKEOFF", SUB_LOITER: "HOLD", SUB_MISSION: "MISSION"
 STANDARD_MODES = {mav.MAV_STANDARD_MODE_POSITION_HOLD: SUB_LOITER, mav.MAV_STANDARD_MODE_MISSION: SUB_MISSION,
                   mav.MAV_STANDARD_MODE_LAND: SUB_LAND, mav.MAV_STANDARD_MODE_TAKEOFF: SUB_TAKEOFF}
 SIM_HEARTBEAT_S = 0.5
+CHORES_S = 0.001   # telemetry, mission protocol, failsafes and the GCS socket: 1 kHz is plenty
 
 
 @dataclass
@@ -135,21 +136,23 @@ class Autopilot:
 
     # -- the loop ------------------------------------------------------------------
     def run(self) -> None:
-        next_sim_hb = 0.0
+        next_sim_hb = next_chores = 0.0
         while self.running:
             now = time.monotonic()
-            if now >= next_sim_hb:
-                self._send_sim(bytes(self.sim_mav.heartbeat_encode(mav.MAV_TYPE_QUADROTOR, mav.MAV_AUTOPILOT_PX4,
-                                                                   0, 0, 0).pack(self.sim_mav)))
-                next_sim_hb = now + SIM_HEARTBEAT_S
-            self.tele.run_due(self, now)
-            self.missions.poll(now)
-            self._failsafes(now)
+            if self.flight is None or now >= next_chores:   # in flight: once per CHORES_S, not per step
+                if now >= next_sim_hb:
+                    self._send_sim(bytes(self.sim_mav.heartbeat_encode(mav.MAV_TYPE_QUADROTOR,
+                                                                       mav.MAV_AUTOPILOT_PX4, 0, 0, 0).pack(self.sim_mav)))
+                    next_sim_hb = now + SIM_HEARTBEAT_S
+                self.tele.run_due(self, now)
+                self.missions.poll(now)
+                self._failsafes(now)
+                self._drain(self.gcs_sock, self._on_gcs)
+                next_chores = now + CHORES_S
             if self.flight is not None:  # lockstep: the next state is due within microseconds
                 got = recv_spinning(self.sim_sock)
                 if got is not None:
                     self._on_sim(*got)
-                    self._drain(self.gcs_sock, self._on_gcs)
                     continue
             wait = max(0.0, min(self.tele.next_due() - now, 0.02))
             ready, _, _ = select.select([self.sim_sock, self.gcs_sock], [], [], wait)
