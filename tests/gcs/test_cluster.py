@@ -93,12 +93,16 @@ def test_a_lost_client_resumes_on_the_cluster_without_reflying_finished_trials(m
     assert f"({9 - done_before} missions flown now)" in stdout
 
 
-def test_a_trial_that_keeps_failing_stops_with_a_clear_error(cluster):
+def test_identical_trials_are_each_flown_and_a_trial_that_keeps_failing_stops_with_a_clear_error(cluster):
     from gcs import cluster as dask_cluster
     from gcs import missionfile
 
     pool = dask_cluster.DaskPool(cluster.address, "pid", missionfile.load("missions/figure8.yaml"))
     try:
+        twins = []
+        pool.fly([((0, 0), {}), ((0, 1), {})], 60.0, lambda k, s: twins.append(s))
+        assert len(twins) == 2 and twins[0]["iae"] == twins[1]["iae"]
+        assert twins[0]["wall_time_s"] != twins[1]["wall_time_s"], "the engine handed back one cached result"
         landed = []
         with pytest.raises(dask_cluster.CampaignError, match=r"trial \(0, 1\) failed on the cluster after retries"):
             pool.fly([((0, 0), {}), ((0, 1), {"NO_SUCH_PARAM": 1.0})], 60.0, lambda k, s: landed.append(k))
