@@ -50,8 +50,16 @@ class Cluster:
                 p.wait()
 
 
+@pytest.fixture(scope="module")
+def cluster(tmp_path_factory):
+    c = Cluster(tmp_path_factory.mktemp("cluster"))
+    yield c
+    c.close()
+
+
 @pytest.fixture
-def cluster(tmp_path):
+def fresh_cluster(tmp_path):
+    """For a test that kills one of its workers."""
     c = Cluster(tmp_path)
     yield c
     c.close()
@@ -65,12 +73,12 @@ def test_cluster_campaign_equals_the_local_one_bit_for_bit(mission, reference, c
     assert filecmp.cmp(tmp_path / "dask" / "best.yaml", reference / "best.yaml", shallow=False)
 
 
-def test_a_worker_killed_mid_campaign_has_its_trial_reflown_and_the_result_holds(mission, reference, cluster,
+def test_a_worker_killed_mid_campaign_has_its_trial_reflown_and_the_result_holds(mission, reference, fresh_cluster,
                                                                                  tmp_path):
     out = tmp_path / "killed"
-    proc = tune(mission, out, "--scheduler", cluster.address, wait=False)
+    proc = tune(mission, out, "--scheduler", fresh_cluster.address, wait=False)
     wait_for_trials(out, 3)
-    victim = cluster.workers[0]
+    victim = fresh_cluster.workers[0]
     assert children(victim.pid, "fc"), "the Dask worker flies on a pair of its own"
     victim.send_signal(signal.SIGKILL)
     victim.wait()
