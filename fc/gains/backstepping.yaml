@@ -1,10 +1,13 @@
-# Backstepping (paper §3.2, eq 42). Hand-tuned defaults; PSO results replace them.
-# Each pair closes s^2 + (a_i + a_j) s + a_i a_j + 1: 8, 8 gives w_n = 8.1 rad/s, zeta = 0.99.
-alpha1: 8.0    # 1/s, roll
-alpha2: 8.0    # 1/s, roll rate
-alpha3: 8.0    # 1/s, pitch
-alpha4: 8.0    # 1/s, pitch rate
-alpha5: 5.0    # 1/s, yaw
-alpha6: 5.0    # 1/s, yaw rate
-alpha7: 4.0    # 1/s, altitude
-alpha8: 4.0    # 1/s, vertical speed
+# backstepping: PSO-tuned by `python -m gcs reproduce`: the best of seeds 0, 1, 2, 3, 4 (seed 0, total IAE 0.826162 on the figure-8);
+# results/campaigns/backstepping-seed0/. Bounds and their reasons: gcs/bounds/backstepping.yaml.
+alpha1: 25.0   # 1/s, backstepping alpha1
+alpha2: 25.0   # 1/s, backstepping alpha2
+alpha3: 25.0   # 1/s, backstepping alpha3
+alpha4: 25.0   # 1/s, backstepping alpha4
+alpha5: 0.5   # 1/s, backstepping alpha5
+alpha6: 0.5   # 1/s, backstepping alpha6
+alpha7: 15.0   # 1/s, backstepping alpha7
+alpha8: 15.0   # 1/s, backstepping alpha8
+outer_loop:   # shared outer loop (eq 41-42), not tuned by the paper's PSO
+  kp: 2.0   # 1/s²
+  kd: 1.0   # 1/s

@@ -10,10 +10,12 @@ import numpy as np
 import pytest
 from pymavlink.dialects.v20 import common as mav
 
+from fc.control import load_gains
 from fc.param_store import ParamStore
 from harness.closed_loop import fly_mission
 from quadlib import flightlog
 from quadlib import mission as M
+from quadlib.simlink import f32
 from quadlib.vehicle import DEFAULT_VEHICLE, load_vehicle
 from tests.pairs import figure8_items, hop_items, pair
 
@@ -58,7 +60,8 @@ def test_five_percent_loss_on_the_simulator_link_changes_no_bit(tmp_path):
 
 
 def test_simulator_link_lost_cuts_motors_and_disarms(tmp_path):
-    with pair(64, tmp_path, fc_args=()) as (link, sim, _):
+    # paced to real time, so the simulator dies mid-flight however fast the lockstep loop is
+    with pair(64, tmp_path, fc_args=(), sim_args=("--speedup", "1")) as (link, sim, _):
         link.set_param("FS_SIM_TIMEOUT", 0.5)
         assert link.upload(figure8_items()) == M.ACCEPTED
         link.require(mav.MAV_CMD_COMPONENT_ARM_DISARM, 1, what="arming")
@@ -115,5 +118,6 @@ def test_ctrl_type_switches_the_law_for_the_next_flight_without_a_restart(tmp_pa
         link.set_param("CTRL_TYPE", 1)
         link.reset_vehicle()
         _, data, meta = fly(link, hop_items())
-    assert meta["controller"] == "backstepping" and meta["gains"]["alpha1"] == 8.0
+    assert meta["controller"] == "backstepping"
+    assert meta["gains"]["alpha1"] == f32(load_gains("backstepping").alpha1)   # the shipped default
     assert np.array_equal(data, in_process(hop_items(), "backstepping"))

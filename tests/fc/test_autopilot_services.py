@@ -8,6 +8,7 @@ import time
 import pytest
 from pymavlink.dialects.v20 import common as mav
 
+from fc.control import load_gains
 from quadlib import mission as M
 from quadlib.params import PARAMS
 from quadlib.simlink import f32
@@ -88,7 +89,7 @@ def test_param_set_is_echoed_and_out_of_range_is_refused_with_the_old_value(fcpa
     fcpair.conn.mav.param_request_read_send(*fcpair.target, b"", PARAMS.index(next(p for p in PARAMS if p.name == "SMC_K1")))
     read = fcpair.wait(lambda m: m.get_type() == "PARAM_VALUE" and m.param_id == "SMC_K1", 2)
     assert read.param_value == 7.25
-    fcpair.set_param("SMC_K1", 6.0)
+    fcpair.set_param("SMC_K1", load_gains("smc").K1)   # back to the shipped default for the tests after
 
 
 def test_arm_is_refused_without_a_mission(fcpair):

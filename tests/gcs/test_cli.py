@@ -8,7 +8,9 @@ import sys
 
 import pytest
 
+from fc.control import load_gains
 from quadlib import flightlog
+from quadlib.simlink import f32
 from tests.pairs import pair
 
 
@@ -36,7 +38,7 @@ def test_fly_writes_summary_matching_a_recomputation_from_the_log(flown):
     for k in ("iae", "ise", "itae", "itse"):
         assert s[k] == pytest.approx(idx["total"][k], abs=1e-9)
         assert s[k] == pytest.approx(sum(s["per_axis"][a][k] for a in "xyz"), abs=1e-9)
-    assert set(s["gains"]) >= {f"BS_A{i}" for i in range(1, 9)} and s["gains"]["BS_A1"] == 8.0
+    assert set(s["gains"]) >= {f"BS_A{i}" for i in range(1, 9)} and s["gains"]["BS_A1"] == f32(load_gains("backstepping").alpha1)
     assert 27 < s["flight_time_s"] < 33
     for png in ("path3d.png", "errors.png", "indices.png"):
         assert (out / png).stat().st_size > 10_000
@@ -45,7 +47,7 @@ def test_fly_writes_summary_matching_a_recomputation_from_the_log(flown):
 
 def test_fly_with_a_gains_file_flies_those_gains(tmp_path):
     gains = tmp_path / "g.yaml"
-    gains.write_text(open("fc/gains/pid.yaml").read().replace("P_z: 5.9", "P_z: 4.5"))
+    gains.write_text(open("tests/fc/gains/pid.yaml").read().replace("P_z: 5.9", "P_z: 4.5"))
     out = tmp_path / "run"
     r = gcs("fly", "missions/figure8.yaml", "--controller", "pid", "--gains", str(gains), "--out", str(out))
     assert r.returncode == 0, r.stderr
