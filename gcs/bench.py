@@ -153,7 +153,8 @@ def run(mission: Mission, controller: str = "smc", repeat: int = 3, campaign_mis
     idx = flightlog.log_indices(ref)["total"]
     one = [campaign_throughput(mission, controller, 1, campaign_missions, out)]
     many = [campaign_throughput(mission, controller, workers, campaign_missions * workers, out)]
-    step = step_breakdown(mission, controller)
+    runs = [step_breakdown(mission, controller) for _ in range(3)]
+    step = {k: min(r[k] for r in runs) for k in runs[0]}   # the least disturbed of three passes
     fs_step_us = 1e6 * statistics.median(fs_walls) / len(ref)
     step["socket_and_scheduling_us"] = fs_step_us - sum(step.values())
     step["full_system_step_us"] = fs_step_us
