@@ -13,7 +13,6 @@ MAVProxy and MAVSDK drive it unmodified; MAV_CMD_DO_SET_STANDARD_MODE is underst
 from __future__ import annotations
 
 import math
-import os
 import select
 import socket
 import sys
@@ -32,7 +31,7 @@ from fc import telemetry
 from quadlib import fastlink, flightlog, frames, simlink
 from quadlib.spin import recv_spinning
 from quadlib import mission as M
-from quadlib.params import BY_NAME, INT32, PARAMS
+from quadlib.params import BY_NAME, PARAMS
 from quadlib.vehicle import VehicleParams
 
 FORCE_ARM_MAGIC = 21196

@@ -78,7 +78,7 @@ def generalized_force(body: RigidBody, x, omega_rotor, wind_world=(0.0, 0.0, 0.0
     (eq 13–14), rotor drag (eq 16), gyroscopic moment (eq 17), gravity (eq 10) and air drag."""
     qw, qx, qy, qz = x[6], x[7], x[8], x[9]
     u, v, w = x[3], x[4], x[5]
-    p, q, r = x[10], x[11], x[12]
+    p, q = x[10], x[11]
     R00 = 1 - 2 * (qy * qy + qz * qz); R01 = 2 * (qx * qy - qw * qz); R02 = 2 * (qx * qz + qw * qy)
     R10 = 2 * (qx * qy + qw * qz); R11 = 1 - 2 * (qx * qx + qz * qz); R12 = 2 * (qy * qz - qw * qx)
     R20 = 2 * (qx * qz - qw * qy); R21 = 2 * (qy * qz + qw * qx); R22 = 1 - 2 * (qx * qx + qy * qy)

@@ -14,8 +14,6 @@ def sample(crashed=False, landed=False):
 
 
 def test_sample_frames_equal_pymavlink_bytes_and_round_trip():
-    from pymavlink.dialects.v20 import common as m
-
     for s in (sample(), sample(crashed=True, landed=True)):
         a, b = simlink.new_mavlink(1, 25), simlink.new_mavlink(1, 25)
         ours = simlink.encode_sample(a, s)
