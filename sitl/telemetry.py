@@ -26,10 +26,7 @@ def sample(vehicle: SimVehicle, time_usec: int, rng: np.random.Generator | None 
         return sample_plain(vehicle, time_usec, rng)
     out = np.empty(13)
     kernel.state_sample(vehicle.x, out)
-    v = out.tolist()
-    return VehicleSample(time_usec=time_usec, pos_ned_m=tuple(v[0:3]), vel_ned_m_s=tuple(v[3:6]),
-                         q_ned_frd=tuple(v[6:10]), rates_frd_rad_s=tuple(v[10:13]),
-                         landed=vehicle.contact is not Contact.AIRBORNE, crashed=vehicle.contact is Contact.CRASHED)
+    return _report(vehicle, time_usec, tuple(out.tolist()))
 
 
 def sample_plain(vehicle: SimVehicle, time_usec: int, rng: np.random.Generator | None = None) -> VehicleSample:
@@ -48,11 +45,14 @@ def sample_plain(vehicle: SimVehicle, time_usec: int, rng: np.random.Generator |
         vel = tuple(a + dist.noise_velocity_std_m_s * float(b) for a, b in zip(vel, n[3:6]))
         rates = tuple(a + dist.noise_rate_std_rad_s * float(b) for a, b in zip(rates, n[9:12]))
         q = _perturb(q, [dist.noise_attitude_std_rad * float(b) for b in n[6:9]])
-    v = f32s((*frames.pos_enu_to_ned(*pos), *frames.pos_enu_to_ned(*vel), *frames.quat_enu_flu_to_ned_frd(*q),
-              *frames.rates_flu_to_frd(*rates)))
+    return _report(vehicle, time_usec, f32s((*frames.pos_enu_to_ned(*pos), *frames.pos_enu_to_ned(*vel),
+                                             *frames.quat_enu_flu_to_ned_frd(*q), *frames.rates_flu_to_frd(*rates))))
+
+
+def _report(vehicle: SimVehicle, time_usec: int, v: tuple) -> VehicleSample:
+    """The sample of 13 float32 values: NED position, NED velocity, NED/FRD quaternion, FRD rates."""
     return VehicleSample(time_usec=time_usec, pos_ned_m=v[0:3], vel_ned_m_s=v[3:6], q_ned_frd=v[6:10],
-                         rates_frd_rad_s=v[10:13],
-                         landed=vehicle.contact is not Contact.AIRBORNE,
+                         rates_frd_rad_s=v[10:13], landed=vehicle.contact is not Contact.AIRBORNE,
                          crashed=vehicle.contact is Contact.CRASHED)
 
 
