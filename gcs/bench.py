@@ -13,7 +13,6 @@ from __future__ import annotations
 import json
 import os
 import statistics
-import threading
 import time
 from pathlib import Path
 
@@ -109,33 +108,18 @@ def full_system(mission: Mission, controller: str, repeat: int, out: Path):
 
 
 def campaign_throughput(mission: Mission, controller: str, workers: int, missions: int, out: Path) -> float:
-    """Missions per minute once the pairs are up, ``workers`` pairs in parallel."""
-    from gcs.campaign import Worker
+    """Missions per minute once the pairs are up, ``workers`` pairs in parallel (a campaign's pool)."""
+    from gcs.campaign import LocalPool
 
-    pool = [Worker(100 + k, controller, mission, out / "fc-logs") for k in range(workers)]
+    pool = LocalPool(controller, mission, workers, out / "campaign-logs")
     try:
-        for w in pool:
+        for w in pool.workers:
             w.start()
-        left = list(range(missions))
-        lock = threading.Lock()
-
-        def work(w):
-            while True:
-                with lock:
-                    if not left:
-                        return
-                    left.pop()
-                w.fly({}, 300.0)
         t0 = time.perf_counter()
-        threads = [threading.Thread(target=work, args=(w,)) for w in pool]
-        for t in threads:
-            t.start()
-        for t in threads:
-            t.join()
+        pool.fly([(k, {}) for k in range(missions)], 300.0, lambda key, summary: None)
         return 60.0 * missions / (time.perf_counter() - t0)
     finally:
-        for w in pool:
-            w.stop()
+        pool.close()
 
 
 def run(mission: Mission, controller: str = "smc", repeat: int = 3, campaign_missions: int = 8,
