@@ -20,8 +20,8 @@ import time
 from datetime import datetime
 from pathlib import Path
 
-from quadlib.config import ConfigError, load_yaml_mapping
-from quadlib.params import CONTROLLERS, gains_file_to_params
+from quadlib.config import ConfigError
+from quadlib.params import CONTROLLERS
 
 
 def _positive_int(text: str) -> int:
@@ -32,9 +32,9 @@ def _positive_int(text: str) -> int:
 
 
 def _gains(controller: str, path: str | None) -> dict:
-    if path is None:
-        return {}
-    return gains_file_to_params(controller, load_yaml_mapping(path), path)
+    from gcs.fly import gains_params
+
+    return {} if path is None else gains_params(controller, path)
 
 
 def cmd_launch(args) -> int:

@@ -196,14 +196,15 @@ class TrialLog:
         self.path = path
         self.done: dict = {}
         if path.exists():
-            for n, line in enumerate(path.read_text().splitlines(), start=1):
+            lines = path.read_text().splitlines()
+            for n, line in enumerate(lines, start=1):
                 if not line.strip():
                     continue
                 try:
                     rec = json.loads(line)
                     self.done[(rec["iteration"], rec["particle"])] = rec
                 except (ValueError, KeyError):
-                    if n == len(path.read_text().splitlines()):
+                    if n == len(lines):
                         break  # a trial cut off mid-write by a kill: fly it again
                     raise CampaignError(f"{path}: line {n}: not a trial record") from None
         self._f = path.open("a")

@@ -3,15 +3,18 @@ wait for touchdown, and turn the FC's log into a summary, a table and figures.""
 from __future__ import annotations
 
 import json
+import os
 import time
 from pathlib import Path
 
 from gcs.link import Link, LinkError
 from gcs.missionfile import Mission
+from gcs.processes import Pair, claim_instance
 from quadlib import flightlog
 from quadlib import mission as M
 from quadlib.indices import INDEX_NAMES
-from quadlib.params import CONTROLLERS, controller_params
+from quadlib.config import load_yaml_mapping
+from quadlib.params import CONTROLLERS, controller_params, gains_file_to_params
 
 NOT_THE_GAINS = ("SIM_LOST", "DISARMED")   # the link or an operator ended it: fly again, don't score it
 
@@ -20,6 +23,11 @@ def set_gains(link: Link, controller: str, params: dict) -> dict:
     """CTRL_TYPE and every given gain by PARAM_SET, each echo checked; returns what the FC holds."""
     link.set_param("CTRL_TYPE", CONTROLLERS.index(controller))
     return {name: link.set_param(name, value) for name, value in params.items()}
+
+
+def gains_params(controller: str, path) -> dict:
+    """{param name: value} of a gains file (fc/gains/*.yaml or a campaign's best.yaml)."""
+    return gains_file_to_params(controller, load_yaml_mapping(path), str(path))
 
 
 def read_gains(link: Link, controller: str) -> dict:
@@ -58,14 +66,16 @@ def fly_on_new_pair(mission: Mission, controller: str, gains: dict | None, log_d
                     sim_args: tuple = ()):
     """Start a pair on a free instance (``sim_args`` for the simulator, e.g. a --vehicle),
     fly ``mission`` once, stop the pair; returns fly()'s (summary, log array)."""
-    from gcs.processes import Pair, free_instance
-
-    with Pair(free_instance(), controller, mission.start_ned, speedup, log_dir, sim_args=sim_args) as pair:
-        link = Link(pair.url, timeout_s=20)
-        try:
-            return fly(link, mission, controller, gains)
-        finally:
-            link.close()
+    instance, claim = claim_instance()
+    try:
+        with Pair(instance, controller, mission.start_ned, speedup, log_dir, sim_args=sim_args) as pair:
+            link = Link(pair.url, timeout_s=20)
+            try:
+                return fly(link, mission, controller, gains)
+            finally:
+                link.close()
+    finally:
+        os.close(claim)
 
 
 def write_outputs(out: Path, summary: dict, data, meta: dict | None = None) -> None:
@@ -74,11 +84,16 @@ def write_outputs(out: Path, summary: dict, data, meta: dict | None = None) -> N
     if meta is None:
         meta = flightlog.read(summary["fc_log"])[1]
     flightlog.write(out / "flight.csv", data, meta)
-    summary = {k: v for k, v in summary.items() if k != "fc_log"}
-    summary["log"] = str((out / "flight.csv").resolve())
-    (out / "summary.json").write_text(json.dumps(summary, indent=2, sort_keys=True) + "\n")
+    write_summary(out, summary, log=str((out / "flight.csv").resolve()))
     from gcs import plots
     plots.flight_figures({summary["controller"]: data}, out)
+
+
+def write_summary(out: Path, summary: dict, **extra) -> None:
+    """``out``/summary.json: the summary without the FC's (removed) log path, plus ``extra``."""
+    out.mkdir(parents=True, exist_ok=True)
+    summary = {**{k: v for k, v in summary.items() if k != "fc_log"}, **extra}
+    (out / "summary.json").write_text(json.dumps(summary, indent=2, sort_keys=True) + "\n")
 
 
 def table(summary: dict) -> str:

@@ -34,10 +34,10 @@ def _free(port: int) -> bool:
             return False
 
 
-def free_instance(start: int = 0, taken=()) -> int:
+def free_instance(start: int = 0) -> int:
     """The first instance ≥ ``start`` whose three UDP ports are free."""
     for i in range(start, MAX_INSTANCE):
-        if i not in taken and all(_free(p) for p in ports(i)):
+        if all(_free(p) for p in ports(i)):
             return i
     raise RuntimeError("no free simulator instance: every port pair up to 4000 is taken")
 

@@ -21,8 +21,8 @@ from gcs.pso import PSOConfig
 from quadlib import flightlog
 from quadlib.config import load_yaml_mapping
 from quadlib.indices import INDEX_NAMES
+from quadlib.params import CONTROLLERS, controller_params
 from quadlib.simlink import f32
-from quadlib.params import CONTROLLERS, controller_params, gains_file_to_params
 from quadlib.vehicle import DEFAULT_VEHICLE
 
 MISSION = "missions/figure8.yaml"
@@ -76,6 +76,10 @@ def run_campaigns(out: Path, controllers, seeds, workers: int, scheduler: str | 
     return timing
 
 
+def campaign_result(out: Path, controller: str, seed: int) -> dict:
+    return json.loads((campaign_dir(out, controller, seed) / "result.json").read_text())
+
+
 def best_summary(out: Path, controller: str, seed: int) -> dict:
     return json.loads((campaign_dir(out, controller, seed) / "best" / "summary.json").read_text())
 
@@ -122,8 +126,7 @@ OUTER_LOOPS = ((2.0, 1.0), (4.0, 2.0), (4.0, 4.0), (9.0, 6.0))
 
 
 def _best_gains(out: Path, controller: str, seeds) -> dict:
-    path = campaign_dir(out, controller, best_seed(out, controller, seeds)) / "best.yaml"
-    return gains_file_to_params(controller, load_yaml_mapping(path), str(path))
+    return flying.gains_params(controller, campaign_dir(out, controller, best_seed(out, controller, seeds)) / "best.yaml")
 
 
 def fly_outer_loops(out: Path, controllers, seeds) -> dict:
@@ -137,9 +140,7 @@ def fly_outer_loops(out: Path, controllers, seeds) -> dict:
                 say(f"[outer loop] {c}: kp {kp:g}, kd {kd:g}")
                 summary, data = flying.fly_on_new_pair(mission, c, {**_best_gains(out, c, seeds), "POS_KP": kp,
                                                                     "POS_KD": kd}, d / "fc-logs")
-                d.mkdir(parents=True, exist_ok=True)
-                summary.pop("fc_log")
-                (d / "summary.json").write_text(json.dumps(summary, indent=2, sort_keys=True) + "\n")
+                flying.write_summary(d, summary)
                 shutil.rmtree(d / "fc-logs", ignore_errors=True)
             s = json.loads((d / "summary.json").read_text())
             res.setdefault(c, {})[f"{kp:g}/{kd:g}"] = {"outcome": s["outcome"], "iae": s["iae"],
@@ -174,7 +175,7 @@ def results(out: Path, controllers=CONTROLLERS, seeds=SEEDS) -> dict:
     flights = fly_robustness(out, controllers, seeds)
     return {
         "seed0": {c: best_summary(out, c, 0)["per_axis"] for c in controllers},
-        "best_fitness": {c: {str(s): json.loads((campaign_dir(out, c, s) / "result.json").read_text())["best_fitness"]
+        "best_fitness": {c: {str(s): campaign_result(out, c, s)["best_fitness"]
                              for s in seeds} for c in controllers},
         "best_seed": {c: best_seed(out, c, seeds) for c in controllers},
         "mean_std": mean_std(out, controllers, seeds),
@@ -248,7 +249,7 @@ def figures(out: Path, r: dict, seeds=SEEDS) -> list[Path]:
     for slug, label, _ in SCENARIOS[1:]:
         off = {c: flightlog.read(out / "robustness" / f"{c}-{slug}" / "flight.csv")[0] for c in r["seed0"]}
         paths.append(plots.errors(off, fig_dir / f"errors_{slug}.png", f"Tracking errors, {label}"))
-    hist = {c: {s: json.loads((campaign_dir(out, c, s) / "result.json").read_text())["convergence"] for s in seeds}
+    hist = {c: {s: campaign_result(out, c, s)["convergence"] for s in seeds}
             for c in r["seed0"]}
     paths.append(plots.convergence_by_controller(hist, fig_dir / "convergence.png"))
     paths.append(plots.index_bars(r["mean_std"], fig_dir / "indices_mean_std.png"))
@@ -260,7 +261,7 @@ def default_gains(out: Path, controller: str, seeds) -> str:
     with its unit (the float32 values flown, written exactly)."""
     s = best_seed(out, controller, seeds)
     best = load_yaml_mapping(campaign_dir(out, controller, s) / "best.yaml")
-    fit = json.loads((campaign_dir(out, controller, s) / "result.json").read_text())["best_fitness"]
+    fit = campaign_result(out, controller, s)["best_fitness"]
     specs = {p.gains_key: p for p in controller_params(controller)}
     lines = [f"# {controller}: PSO-tuned by `python -m gcs reproduce`: the best of seeds "
              f"{', '.join(map(str, seeds))} (seed {s}, total IAE {fit:.6f} on the figure-8);",
@@ -299,10 +300,10 @@ def check(committed: Path, controllers=CONTROLLERS, out: Path = Path("runs/check
     lines of its seed-0 rows that differ from ``committed``/results.json (none: it holds)."""
     mission = missionfile.load(MISSION)
     recorded = json.loads((committed / "results.json").read_text())["seed0"]
-    diffs = []
+    diffs: list = []
     for c in controllers:
-        gains_path = campaign_dir(committed, c, 0) / "best.yaml"
-        gains = gains_file_to_params(c, load_yaml_mapping(gains_path), str(gains_path))
+        before = len(diffs)
+        gains = flying.gains_params(c, campaign_dir(committed, c, 0) / "best.yaml")
         summary, _ = flying.fly_on_new_pair(mission, c, gains, out / c / "fc-logs")
         shutil.rmtree(out / c, ignore_errors=True)
         for a in AXES:
@@ -311,7 +312,7 @@ def check(committed: Path, controllers=CONTROLLERS, out: Path = Path("runs/check
                 if got != want:
                     diffs.append(f"{c} {a} {k}: flown {got!r}, committed {want!r}")
         say(f"{c}: seed-0 best gains re-flown, total IAE {summary['iae']:.6f} "
-            f"({'same' if not diffs else 'DIFFERENT'})")
+            f"({'same' if len(diffs) == before else 'DIFFERENT'})")
     return diffs
 
 

@@ -9,6 +9,7 @@ controller keeping the nominal model. Mid-flight, where the figure-8 asks for no
   k w / (m kp) downwind, the same for every law."""
 from __future__ import annotations
 
+import dataclasses
 import math
 
 import numpy as np
@@ -28,7 +29,7 @@ SCENARIO = {slug: dist for slug, _, dist in reproduce.SCENARIOS}
 
 def fly(controller: str, slug: str):
     dist = from_mapping(Disturbances, SCENARIO[slug], slug)
-    true = NOMINAL.__class__(**{**vars(NOMINAL), "disturbances": dist})
+    true = dataclasses.replace(NOMINAL, disturbances=dist)
     store = ParamStore(controller)
     f = fly_mission(true, NOMINAL, store, MISSION.items, MISSION.home, start_position_m=(*MISSION.start_m, 0.0))
     assert f.summary()["completed"]
