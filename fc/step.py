@@ -19,7 +19,8 @@ from fc.control.types import State
 from fc.vehicle_state import control_state
 from quadlib.simlink import VehicleSample, f32s
 
-_NONE_FILTER = (0.0, math.nan) * 4   # the PID's INITIAL_MEMORY, None as NaN
+_NONE_FILTER = (0.0, math.nan) * 4   # the PID's INITIAL_MEMORY, None as NaN (only a first step has None)
+_ZEROS8 = (0.0,) * 8
 
 
 @dataclass(frozen=True)
@@ -59,8 +60,7 @@ def control_step(controller: Controller, sample: VehicleSample, ref: Reference, 
                            *last_controls, *ref.pos_m, *ref.vel_m_s, *ref.acc_m_s2, ref.yaw_rad,
                            ref.yaw_rate_rad_s, ref.yaw_acc_rad_s2, memory.filt is not None,
                            *(memory.filt or (0.0,) * 4),
-                           *((_NONE_FILTER if law is None else tuple(math.nan if v is None else v for v in law))
-                             if c.pid else (0.0,) * 8))
+                           *((_NONE_FILTER if law is None or None in law else law) if c.pid else _ZEROS8))
     kernel.step(c.k, c.inp, c.out)
     o = c.out.tolist()
     if o[kernel.FAULT]:
