@@ -42,16 +42,18 @@ def cmd_launch(args) -> int:
 
     instance = args.instance if args.instance is not None else free_instance()
     n, e, d = (float(v) for v in args.start_ned.split(","))
-    pair = Pair(instance, args.controller, (n, e, d), args.speedup, Path(args.log_dir))
-    pair.start()
-    _, gcs_port, fc_port = ports(instance)
-    print(f"instance {instance}: simulator udp 127.0.0.1:{ports(instance)[0]}, flight controller ({args.controller})")
-    print(f"  ground stations: it sends to udp 127.0.0.1:{gcs_port} and answers on udp port {fc_port}")
-    print(f"  QGroundControl: listens on {gcs_port} by default (instance 0)")
-    print(f"  MAVProxy:       mavproxy.py --master=udpin:127.0.0.1:{gcs_port}")
-    print(f"  MAVSDK:         udpin://0.0.0.0:{gcs_port}")
-    print("Ctrl-C stops both.", flush=True)
-    try:
+    pair = Pair(instance, args.controller, (n, e, d), args.speedup, Path(args.log_dir),
+                sim_args=("--exit-with-parent",), fc_args=("--exit-with-parent",))
+    try:   # from here on, Ctrl-C at any moment stops both children
+        pair.start()
+        _, gcs_port, fc_port = ports(instance)
+        print(f"instance {instance}: simulator udp 127.0.0.1:{ports(instance)[0]}, flight controller "
+              f"({args.controller})")
+        print(f"  ground stations: it sends to udp 127.0.0.1:{gcs_port} and answers on udp port {fc_port}")
+        print(f"  QGroundControl: listens on {gcs_port} by default (instance 0)")
+        print(f"  MAVProxy:       mavproxy.py --master=udpin:127.0.0.1:{gcs_port}")
+        print(f"  MAVSDK:         udpin://0.0.0.0:{gcs_port}")
+        print("Ctrl-C stops both.", flush=True)
         while pair.alive():
             time.sleep(0.2)
         print("a child process exited; stopping", file=sys.stderr)
