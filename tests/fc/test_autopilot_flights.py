@@ -100,7 +100,9 @@ def test_divergence_aborts_the_flight_with_finite_indices(tmp_path):
 
 
 def test_ground_station_lost_mid_mission_lets_the_mission_continue(tmp_path):
-    with pair(67, tmp_path) as (link, _, _):
+    # paced to 5x real time (about 6 s of wall time in flight), so the 0.5 s GCS timeout
+    # expires mid-mission however fast the lockstep loop is
+    with pair(67, tmp_path, sim_args=("--speedup", "5")) as (link, _, _):
         link.set_param("FS_GCS_TIMEOUT", 0.5)
         assert link.upload(figure8_items()) == M.ACCEPTED
         link.require(mav.MAV_CMD_COMPONENT_ARM_DISARM, 1, what="arming")
