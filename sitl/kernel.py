@@ -10,6 +10,7 @@ import math
 
 import numpy as np
 
+from quadlib import wire
 from quadlib.jit import njit
 
 # Layout of the constants array
@@ -150,6 +151,47 @@ def state_sample(x, out):
         out[j] = np.float32(vals[j])
 
 
+# lockstep_step's answers
+STEPPED, NOT_FAST, DUPLICATE, SLOW = range(4)
+_IN_AIR = 2            # MAV_LANDED_STATE_IN_AIR
+_QUALITY_OK = 100
+
+
+@njit(cache=True)
+def lockstep_step(rx, t_us, period_us, omega_max, set_rotors, x, k, wind, h, n, tx, seq, sysid, compid):
+    """The simulator's whole control period for one datagram from the FC, in flight in
+    still air: read HIL_ACTUATOR_CONTROLS (quadlib.wire), map the commands to rotor speeds
+    (telemetry.rotor_command, then SimVehicle.saturate), run SimVehicle.advance's RK4 steps
+    and write the state datagram of the next period into tx (LockstepServer._send_state).
+    Returns (STEPPED, length of tx). Anything else is left to the Python path, with x
+    untouched: DUPLICATE (an older stamp), NOT_FAST (not one clean frame), SLOW (a stamp
+    from the future, a command outside [0, 1] to warn about, or a touch of the ground)."""
+    c = np.empty(4)
+    status, stamp = wire.get_controls(rx, c)
+    if status != 1:
+        return NOT_FAST, 0
+    if stamp < t_us:
+        return DUPLICATE, 0
+    if stamp > t_us:
+        return SLOW, 0
+    cmd = np.empty(4)
+    for j in range(4):
+        if not (c[j] >= 0.0 and c[j] <= 1.0):
+            return SLOW, 0
+        o = omega_max * (c[j] if c[j] > 0.0 else 0.0)
+        cmd[j] = (omega_max if o > omega_max else o) if o > 0.0 else 0.0
+    before = x.copy()
+    if set_rotors:
+        x[13:17] = cmd
+    rk4_steps(x, cmd, h, k, wind, n)
+    if x[2] < 0.0:
+        x[:] = before
+        return SLOW, 0
+    vals = np.empty(13)
+    state_sample(x, vals)
+    return STEPPED, wire.put_state(tx, t_us + period_us, vals, _QUALITY_OK, _IN_AIR, seq, sysid, compid)
+
+
 def warm_up() -> None:
     """Compile (or load from numba's cache) before the first real step, so that cost is paid
     at start-up and never mid-flight, where the FC would take the pause for a lost link."""
@@ -158,3 +200,7 @@ def warm_up() -> None:
     rk4_step(x, np.zeros(4), 0.001, np.zeros(N_CONST), np.zeros(3))
     rk4_steps(x, np.zeros(4), 0.001, np.zeros(N_CONST), np.zeros(3), 1)
     state_sample(x, np.zeros(13))
+    wire.warm_up()
+    x[2] = 1.0
+    lockstep_step(bytes(12), 0, 4000, 1.0, True, x, np.zeros(N_CONST), np.zeros(3), 0.001, 1,
+                  np.zeros(512, np.uint8), 0, 1, 25)

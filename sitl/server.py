@@ -18,8 +18,11 @@ from collections import Counter
 from dataclasses import dataclass
 
 from quadlib import fastlink, simlink
+import numpy as np
+
+from quadlib.jit import COMPILED
 from quadlib.spin import recv_spinning
-from sitl import telemetry
+from sitl import kernel, telemetry
 from sitl.world import Contact, SimVehicle
 
 HEARTBEAT_PERIOD_S = 1.0
@@ -46,6 +49,11 @@ class LockstepServer:
         self._loss = random.Random(options.loss_seed)
         self.peer = None
         self.running = True
+        # the compiled period (sitl.kernel.lockstep_step) serves every clean step in flight;
+        # noise and injected loss draw random numbers, so they keep the Python path
+        self._compiled = COMPILED and not options.loss and not telemetry.noisy(vehicle)
+        self._steps = vehicle.steps(self.period_us * 1e-6)
+        self._tx = np.zeros(512, np.uint8)
         self._reset_time()
 
     def _reset_time(self) -> None:
@@ -106,6 +114,8 @@ class LockstepServer:
 
     # --- receiving -----------------------------------------------------------------
     def handle_datagram(self, data: bytes, addr) -> None:
+        if self._compiled and self.vehicle.in_still_air_flight and self._step_compiled(data, addr):
+            return
         if self.opt.loss and self._loss.random() < self.opt.loss:
             self.counts["dropped_in"] += 1
             return
@@ -134,6 +144,29 @@ class LockstepServer:
                     self._send_state()
             else:
                 self.warn("unknown", f"ignored unexpected {kind} message")
+
+    def _step_compiled(self, data: bytes, addr) -> bool:
+        """_on_controls for a clean in-flight step, in one compiled call; False leaves the
+        datagram to the Python path (nothing has changed then)."""
+        v, (n, h) = self.vehicle, self._steps
+        k, wind = v.kernel_constants
+        code, size = kernel.lockstep_step(data, self.t_us, self.period_us, v.body.omega_max, v.body.tau_motor_s <= 0.0,
+                                          v.x, k, wind, h, n, self._tx, self.mav.seq, self.mav.srcSystem,
+                                          self.mav.srcComponent)
+        if code == kernel.DUPLICATE:
+            self.peer = addr
+            self.counts["duplicate"] += 1
+            return True
+        if code != kernel.STEPPED:
+            return False
+        self.peer = addr
+        self.t_us += self.period_us
+        self.counts["steps"] += 1
+        self.mav.seq = (self.mav.seq + 2) % 256
+        self._last_state = bytes(self._tx[:size])
+        self._pace()
+        self._send(self._last_state)
+        return True
 
     def _on_controls(self, time_usec: int, controls) -> None:
         if time_usec < self.t_us:

@@ -17,12 +17,17 @@ def noise_generator(vehicle: SimVehicle) -> np.random.Generator:
     return np.random.Generator(np.random.PCG64(int(vehicle.params.disturbances.seed) + 1))
 
 
+def noisy(vehicle: SimVehicle) -> bool:
+    """Whether the vehicle file asks for sensor noise."""
+    dist = vehicle.params.disturbances
+    return bool(dist.noise_position_std_m or dist.noise_velocity_std_m_s
+                or dist.noise_attitude_std_rad or dist.noise_rate_std_rad_s)
+
+
 def sample(vehicle: SimVehicle, time_usec: int, rng: np.random.Generator | None = None) -> VehicleSample:
     """The report of the state at ``time_usec``; compiled (sitl.kernel.state_sample, the
     same bits as sample_plain) unless the vehicle file asks for noise."""
-    dist = vehicle.params.disturbances
-    if rng is not None and (dist.noise_position_std_m or dist.noise_velocity_std_m_s
-                            or dist.noise_attitude_std_rad or dist.noise_rate_std_rad_s):
+    if rng is not None and noisy(vehicle):
         return sample_plain(vehicle, time_usec, rng)
     out = np.empty(13)
     kernel.state_sample(vehicle.x, out)
@@ -38,8 +43,7 @@ def sample_plain(vehicle: SimVehicle, time_usec: int, rng: np.random.Generator |
     q = (x[6], x[7], x[8], x[9])
     rates = (x[10], x[11], x[12])
     dist = vehicle.params.disturbances
-    if rng is not None and (dist.noise_position_std_m or dist.noise_velocity_std_m_s
-                            or dist.noise_attitude_std_rad or dist.noise_rate_std_rad_s):
+    if rng is not None and noisy(vehicle):
         n = rng.standard_normal(12)
         pos = tuple(a + dist.noise_position_std_m * float(b) for a, b in zip(pos, n[0:3]))
         vel = tuple(a + dist.noise_velocity_std_m_s * float(b) for a, b in zip(vel, n[3:6]))

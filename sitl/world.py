@@ -71,10 +71,24 @@ class SimVehicle:
         top = self.body.omega_max
         return tuple(0.0 if not (o > 0.0) else (top if o > top else float(o)) for o in omega_cmd)
 
+    def steps(self, duration_s: float) -> tuple[int, float]:
+        """(number, length) of the RK4 steps that make up ``duration_s``."""
+        n = max(1, round(duration_s * self.physics_hz))
+        return n, duration_s / n
+
+    @property
+    def kernel_constants(self) -> tuple[np.ndarray, np.ndarray]:
+        """(body constants, still-air wind) as sitl.kernel takes them."""
+        return self._k, self._still_air
+
+    @property
+    def in_still_air_flight(self) -> bool:
+        """Airborne with no gusts: a period is only rk4_steps (sitl.kernel.lockstep_step)."""
+        return self.contact is Contact.AIRBORNE and self.params.disturbances.gust_std_m_s <= 0.0
+
     def advance(self, omega_cmd, duration_s: float) -> None:
         """Hold ``omega_cmd`` (rad/s, rotors 1..4) for ``duration_s`` of simulated time."""
-        n = max(1, round(duration_s * self.physics_hz))
-        h = duration_s / n
+        n, h = self.steps(duration_s)
         cmd = np.array(self.saturate(omega_cmd))
         if self.body.tau_motor_s <= 0.0:
             self.x[13:17] = cmd
@@ -82,7 +96,7 @@ class SimVehicle:
             if self.contact is Contact.CRASHED:
                 self.x[13:17] = (0.0, 0.0, 0.0, 0.0)
                 return
-            if self.contact is Contact.AIRBORNE and self.params.disturbances.gust_std_m_s <= 0.0:
+            if self.in_still_air_flight:
                 # still air, in flight: the steps run in one compiled loop (the same rk4_step calls)
                 n -= kernel.rk4_steps(self.x, cmd, h, self._k, self._still_air, n)
                 if self.x[2] < 0.0:
