@@ -9,6 +9,7 @@ from pathlib import Path
 from fc.autopilot import Autopilot, Options, parse_endpoint
 from fc.control import kernel
 from fc.param_store import ParamStore
+from quadlib import wire
 from quadlib.config import ConfigError
 from quadlib.lifecycle import on_stop
 from quadlib.mission import Home
@@ -49,6 +50,7 @@ def main(argv=None) -> int:
     opt = Options(instance=args.instance, system_id=args.sysid, outs=outs, home=Home(lat, lon, alt),
                   log_dir=Path(args.log_dir), gcs_default=not args.no_default_gcs, control_hz=args.control_hz)
     kernel.warm_up()  # before binding: a peer that reaches us never waits on the compiler
+    wire.warm_up()
     ap = Autopilot(model, store, opt)
 
     on_stop(lambda: setattr(ap, "running", False), args.exit_with_parent)

@@ -28,7 +28,10 @@ from fc.flight import Flight, Outcome
 from fc.mission_server import MissionServer
 from fc.param_store import ParamStore
 from fc import telemetry
-from quadlib import fastlink, flightlog, frames, simlink
+import numpy as np
+
+from quadlib import fastlink, flightlog, frames, simlink, wire
+from quadlib.jit import COMPILED
 from quadlib.spin import recv_spinning
 from quadlib import mission as M
 from quadlib.params import BY_NAME, PARAMS
@@ -71,6 +74,7 @@ class Autopilot:
         self.mav = mav.MAVLink(None, srcSystem=opt.system_id, srcComponent=mav.MAV_COMP_ID_AUTOPILOT1)
         self.mav.robust_parsing = True
         self.sim_mav = simlink.new_mavlink(opt.system_id, simlink.FC_COMPONENT_ID)
+        self._state_in, self._controls_out = np.zeros(15), np.zeros(128, np.uint8)   # quadlib.wire's buffers
         self.missions = MissionServer(self.mav, self.send_gcs, opt.home, self.text)
         self.boot = time.monotonic()
         self.running = True
@@ -172,6 +176,12 @@ class Autopilot:
 
     # -- simulator link --------------------------------------------------------------
     def _on_sim(self, data: bytes, addr) -> None:
+        if COMPILED:  # the hot path: ODOMETRY + EXTENDED_SYS_STATE read by compiled code
+            found, stamp = wire.get_state(data, self._state_in)
+            if found == 1:
+                self._on_sample(simlink.sample_from_state(stamp, self._state_in.tolist()))
+            if found != wire.NOT_FAST:
+                return
         fast = fastlink.split(data)
         if fast is not None:  # the hot path: ODOMETRY + EXTENDED_SYS_STATE, no pymavlink
             odo, landed = None, mav.MAV_LANDED_STATE_UNDEFINED
@@ -219,7 +229,13 @@ class Autopilot:
         """One lockstep step: commands for state ``s``, sent unless the flight just ended."""
         controls = self.flight.step(s)
         self.answered_us = s.time_usec
-        self.answer = simlink.encode_controls(self.sim_mav, s.time_usec, controls)
+        if COMPILED:
+            m = self.sim_mav
+            n = wire.put_controls(self._controls_out, s.time_usec, controls, m.seq, m.srcSystem, m.srcComponent)
+            m.seq = (m.seq + 1) % 256
+            self.answer = bytes(self._controls_out[:n])
+        else:
+            self.answer = simlink.encode_controls(self.sim_mav, s.time_usec, controls)
         self._mission_progress()
         if self.flight.outcome is not None:
             self._end_flight()

@@ -217,4 +217,5 @@ def warm_up() -> None:
     n = put_state(tx, 0, np.zeros(13), 100, 1, 0, 1, 25)
     get_state(bytes(tx[:n]), np.zeros(15))
     n = put_controls(tx, 0, np.zeros(4), 0, 1, 1)
+    n = put_controls(tx, 0, (0.0, 0.0, 0.0, 0.0), 0, 1, 1)    # the FC hands over a tuple
     get_controls(bytes(tx[:n]), np.zeros(4))

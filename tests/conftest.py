@@ -9,7 +9,9 @@ import pytest
 @pytest.fixture(scope="session", autouse=True)
 def compiled_kernels():
     from fc.control import kernel as fc_kernel
+    from quadlib import wire
     from sitl import kernel as sim_kernel
 
     sim_kernel.warm_up()
     fc_kernel.warm_up()
+    wire.warm_up()
