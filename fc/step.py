@@ -8,7 +8,7 @@ when an input is not finite (the plain path reports the fault); the two give the
 from __future__ import annotations
 
 import math
-from dataclasses import dataclass
+from typing import NamedTuple
 
 import numpy as np
 
@@ -23,8 +23,7 @@ _NONE_FILTER = (0.0, math.nan) * 4   # the PID's INITIAL_MEMORY, None as NaN (on
 _ZEROS8 = (0.0,) * 8
 
 
-@dataclass(frozen=True)
-class StepResult:
+class StepResult(NamedTuple):
     controls: tuple           # Ω_j/Ω_max, float32 values as sent
     output: ControlOutput     # U, new memory, fault
     state: object             # the control state the law saw

@@ -14,7 +14,7 @@ COMMAND_ACK (ACCEPTED) and sends the state at t = 0.
 from __future__ import annotations
 
 import struct
-from dataclasses import dataclass
+from typing import NamedTuple
 
 from quadlib import fastlink
 
@@ -63,8 +63,7 @@ def f32s(values) -> tuple:
     return st.unpack(st.pack(*values))
 
 
-@dataclass(frozen=True)
-class VehicleSample:
+class VehicleSample(NamedTuple):
     """What the simulator reports each control period, already rounded to float32."""
 
     time_usec: int

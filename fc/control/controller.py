@@ -8,9 +8,8 @@ Frame: the paper's z-up world.
 """
 from __future__ import annotations
 
-from dataclasses import dataclass
 from types import ModuleType
-from typing import Any
+from typing import Any, NamedTuple
 
 from fc.control import backstepping, outer, pid, smc
 from fc.control.gains import BacksteppingGains, PIDGains, SMCGains
@@ -24,8 +23,7 @@ LAWS: dict[str, tuple[type, ModuleType]] = {
 }
 
 
-@dataclass(frozen=True)
-class Memory:
+class Memory(NamedTuple):
     """Controller memory: command-filter states (φ, φ̇, θ, θ̇) and the law's own (PID)."""
 
     filt: tuple | None = None

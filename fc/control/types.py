@@ -3,11 +3,10 @@ from __future__ import annotations
 
 import math
 from dataclasses import dataclass
-from typing import Any
+from typing import Any, NamedTuple
 
 
-@dataclass(frozen=True)
-class State:
+class State(NamedTuple):
     """The control-model state of eq 21 and the residual rotor speed of eq 23.
 
     x1 φ roll, x2 φ̇, x3 θ pitch, x4 θ̇, x5 ψ yaw, x6 ψ̇ (rad, rad/s; Euler rates, not body
@@ -23,8 +22,7 @@ class State:
         return math.isfinite(sum(self.x) + self.Omega_rad_s)
 
 
-@dataclass(frozen=True)
-class Reference:
+class Reference(NamedTuple):
     """What to track: position and its derivatives (world z-up), yaw and its rates."""
 
     pos_m: tuple = (0.0, 0.0, 0.0)
@@ -49,8 +47,7 @@ class AttitudeRef:
     z: tuple         # (zd, żd, z̈d)
 
 
-@dataclass(frozen=True)
-class ControlOutput:
+class ControlOutput(NamedTuple):
     """U = (U1 thrust N, U2 roll force N, U3 pitch force N, U4 yaw torque N·m) of eq 22."""
 
     U: tuple
