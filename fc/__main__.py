@@ -6,6 +6,7 @@ import math
 import sys
 from pathlib import Path
 
+from fc import executor
 from fc.autopilot import Autopilot, Options, parse_endpoint
 from fc.control import kernel
 from fc.param_store import ParamStore
@@ -51,6 +52,7 @@ def main(argv=None) -> int:
                   log_dir=Path(args.log_dir), gcs_default=not args.no_default_gcs, control_hz=args.control_hz)
     kernel.warm_up()  # before binding: a peer that reaches us never waits on the compiler
     wire.warm_up()
+    executor.warm_up()
     ap = Autopilot(model, store, opt)
 
     on_stop(lambda: setattr(ap, "running", False), args.exit_with_parent)

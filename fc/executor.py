@@ -27,6 +27,7 @@ from scipy.interpolate import CubicSpline
 
 from fc.control import Reference
 from quadlib import mission as M
+from quadlib.jit import njit
 
 ZERO = (0.0, 0.0, 0.0)
 
@@ -68,27 +69,63 @@ def _takeoff(start, altitude, speed, seq) -> Leg:
 
 
 def _ramp_profile(length, speed, accel):
-    """s(t), ṡ, s̈ along a path of ``length`` starting and ending at rest; returns (T, f)."""
+    """The constants of a ramp along a path of ``length`` starting and ending at rest:
+    (T, (v, Ta, Tc, T, k, s_ramp, length)) for _ramp."""
     v = min(speed, math.sqrt(2 * accel * length / math.pi))
     Ta = math.pi * v / (2 * accel)
     s_ramp = v * Ta / 2
     Tc = (length - 2 * s_ramp) / v
     T = 2 * Ta + Tc
     k = v * math.pi / (2 * Ta)
+    return T, tuple(float(c) for c in (v, Ta, Tc, T, k, s_ramp, length))
 
-    def f(t):
-        if t <= 0:
-            return 0.0, 0.0, 0.0
-        if t < Ta:
-            return v / 2 * (t - Ta / math.pi * math.sin(math.pi * t / Ta)), v / 2 * (1 - math.cos(math.pi * t / Ta)), k * math.sin(math.pi * t / Ta)
-        if t <= Ta + Tc:
-            return s_ramp + v * (t - Ta), v, 0.0
-        if t < T:
-            tau = T - t
-            return (length - v / 2 * (tau - Ta / math.pi * math.sin(math.pi * tau / Ta)),
-                    v / 2 * (1 - math.cos(math.pi * tau / Ta)), -k * math.sin(math.pi * tau / Ta))
-        return length, 0.0, 0.0
-    return T, f
+
+@njit(cache=True)
+def _ramp(t, ramp):
+    """s(t), ṡ, s̈ of the raised-cosine speed-up, cruise and slow-down of _ramp_profile."""
+    v, Ta, Tc, T, k, s_ramp, length = ramp
+    if t <= 0:
+        return 0.0, 0.0, 0.0
+    if t < Ta:
+        return (v / 2 * (t - Ta / math.pi * math.sin(math.pi * t / Ta)), v / 2 * (1 - math.cos(math.pi * t / Ta)),
+                k * math.sin(math.pi * t / Ta))
+    if t <= Ta + Tc:
+        return s_ramp + v * (t - Ta), v, 0.0
+    if t < T:
+        tau = T - t
+        return (length - v / 2 * (tau - Ta / math.pi * math.sin(math.pi * tau / Ta)),
+                v / 2 * (1 - math.cos(math.pi * tau / Ta)), -k * math.sin(math.pi * tau / Ta))
+    return length, 0.0, 0.0
+
+
+@njit(cache=True)
+def _axis(c, u, ds, dds):
+    """Position, velocity and acceleration along one axis of a cubic c = (c3, c2, c1, c0) at
+    u past its knot, flown at ṡ = ds, s̈ = dds (Horner)."""
+    c3, c2, c1, c0 = c[0], c[1], c[2], c[3]
+    t1 = (3.0 * c3 * u + 2.0 * c2) * u + c1
+    t2 = 6.0 * c3 * u + 2.0 * c2
+    return ((c3 * u + c2) * u + c1) * u + c0, t1 * ds, t2 * ds * ds + t1 * dds
+
+
+@njit(cache=True)
+def _spline_point(tau, ramp, knots, coef):
+    """(pos, vel, acc) at time tau on the spline with coef[i, axis] = (c3, c2, c1, c0) on
+    [knots[i], knots[i+1]], flown along its ramp. Compiled: scipy's per-call overhead was a
+    third of a control step, and this loop in Python a sixth."""
+    s, ds, dds = _ramp(tau, ramp)
+    i = min(max(np.searchsorted(knots, s, side="right") - 1, 0), coef.shape[0] - 1)
+    u = s - knots[i]
+    x, vx, ax = _axis(coef[i, 0], u, ds, dds)
+    y, vy, ay = _axis(coef[i, 1], u, ds, dds)
+    z, vz, az = _axis(coef[i, 2], u, ds, dds)
+    return (x, y, z), (vx, vy, vz), (ax, ay, az)
+
+
+@njit(cache=True)
+def _spline_knot(tau, ramp, knots):
+    """How many knots lie at or before the point flown at time tau."""
+    return np.searchsorted(knots, _ramp(tau, ramp)[0], side="right")
 
 
 def _path(points, seqs, speed, accel) -> Leg | None:
@@ -104,29 +141,22 @@ def _path(points, seqs, speed, accel) -> Leg | None:
     P = np.array(pts)
     knots = np.concatenate([[0.0], np.cumsum(np.linalg.norm(np.diff(P, axis=0), axis=1))])
     spline = CubicSpline(knots, P, bc_type="not-a-knot" if len(P) > 3 else "natural", axis=0)
-    # Evaluate the piecewise cubic ourselves (Horner, per axis): scipy's per-call overhead was
-    # a third of a control step. coef[i] = ((c3, c2, c1, c0) per axis) on [knots[i], knots[i+1]].
-    coef = [tuple(tuple(spline.c[k, i, a] for k in range(4)) for a in range(3)) for i in range(len(knots) - 1)]
-    kn = knots.tolist()
-    T, prof = _ramp_profile(knots[-1], speed, accel)
+    coef = np.ascontiguousarray(np.transpose(spline.c, (1, 2, 0)))   # [segment, axis, power 3..0]
+    T, ramp = _ramp_profile(knots[-1], speed, accel)
 
     def fn(tau):
-        s, ds, dds = prof(tau)
-        i = min(max(bisect.bisect_right(kn, s) - 1, 0), len(coef) - 1)
-        u = s - kn[i]
-        pos, vel, acc = [], [], []
-        for c3, c2, c1, c0 in coef[i]:
-            t1 = (3.0 * c3 * u + 2.0 * c2) * u + c1
-            t2 = 6.0 * c3 * u + 2.0 * c2
-            pos.append(((c3 * u + c2) * u + c1) * u + c0)
-            vel.append(t1 * ds)
-            acc.append(t2 * ds * ds + t1 * dds)
-        return tuple(pos), tuple(vel), tuple(acc)
+        return _spline_point(tau, ramp, knots, coef)
 
     def seq(tau):
-        s = prof(tau)[0]
-        return sq[min(bisect.bisect_right(knots, s), len(sq) - 1)]
+        return sq[min(_spline_knot(tau, ramp, knots), len(sq) - 1)]
     return Leg(T, fn, seq, "path", tuple(P[-1].tolist()))
+
+
+def warm_up() -> None:
+    """Compile (or load from numba's cache) the spline evaluation before the first flight."""
+    leg = _path([(0.0, 0.0, 0.0), (1.0, 0.0, 0.0), (1.0, 1.0, 0.0), (0.0, 1.0, 1.0)], [0, 1, 2, 3], 1.0, 1.0)
+    leg.fn(0.5)
+    leg.seq(0.5)
 
 
 def _land(start, speed, accel, seq) -> Leg:

@@ -8,6 +8,7 @@ import pytest
 
 @pytest.fixture(scope="session", autouse=True)
 def compiled_kernels():
+    from fc import executor
     from fc.control import kernel as fc_kernel
     from quadlib import wire
     from sitl import kernel as sim_kernel
@@ -15,3 +16,4 @@ def compiled_kernels():
     sim_kernel.warm_up()
     fc_kernel.warm_up()
     wire.warm_up()
+    executor.warm_up()
