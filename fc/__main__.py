@@ -12,10 +12,11 @@ from fc.control import kernel
 from fc.param_store import ParamStore
 from quadlib import wire
 from quadlib.config import ConfigError
-from quadlib.lifecycle import on_stop
+from quadlib.lifecycle import on_stop, pin_to_cpu
 from quadlib.mission import Home
 from quadlib.params import CONTROLLERS
 from quadlib.simlink import gcs_port, sim_port
+from quadlib.spin import SPIN_S
 from quadlib.vehicle import DEFAULT_VEHICLE, load_vehicle
 
 
@@ -32,6 +33,8 @@ def main(argv=None) -> int:
     p.add_argument("--home", default="43.5867,13.5150,100", metavar="LAT,LON,ALT",
                    help="home: latitude, longitude (deg), altitude AMSL (m)")
     p.add_argument("--exit-with-parent", action="store_true", help="stop when the launching process dies")
+    p.add_argument("--cpu", type=int, help="run on this CPU only, waiting on the socket without spinning "
+                                           "(give the simulator the same one: quadlib.spin)")
     p.add_argument("--log-dir", default="runs/fc", help="flight logs go to LOG_DIR/instanceI/ (default runs/fc)")
     args = p.parse_args(argv)
     try:
@@ -43,13 +46,16 @@ def main(argv=None) -> int:
             raise ValueError(f"--sysid {args.sysid} must be in 1..250")
         if not (args.control_hz > 0 and math.isfinite(args.control_hz)):
             raise ValueError(f"--control-hz must be positive, got {args.control_hz}")
+        if args.cpu is not None:
+            pin_to_cpu(args.cpu)
         store = ParamStore(args.controller, args.gains)
         model = load_vehicle(args.vehicle)
     except (ConfigError, ValueError) as exc:
         print(f"fc: {exc}", file=sys.stderr)
         return 2
     opt = Options(instance=args.instance, system_id=args.sysid, outs=outs, home=Home(lat, lon, alt),
-                  log_dir=Path(args.log_dir), gcs_default=not args.no_default_gcs, control_hz=args.control_hz)
+                  log_dir=Path(args.log_dir), gcs_default=not args.no_default_gcs, control_hz=args.control_hz,
+                  spin_s=SPIN_S if args.cpu is None else 0.0)
     kernel.warm_up()  # before binding: a peer that reaches us never waits on the compiler
     wire.warm_up()
     executor.warm_up()

@@ -32,7 +32,7 @@ import numpy as np
 
 from quadlib import fastlink, flightlog, frames, simlink, wire
 from quadlib.jit import COMPILED
-from quadlib.spin import recv_spinning
+from quadlib.spin import SPIN_S, recv_spinning
 from quadlib import mission as M
 from quadlib.params import BY_NAME, PARAMS
 from quadlib.vehicle import VehicleParams
@@ -55,6 +55,7 @@ class Options:
     log_dir: Path = Path("runs/fc")
     gcs_default: bool = True                       # send to 127.0.0.1:14550+10I
     control_hz: float = 250.0                      # must match the simulator's
+    spin_s: float = SPIN_S                         # 0 when pinned to the simulator's CPU (quadlib.spin)
 
 
 def parse_endpoint(url: str) -> tuple[str, int]:
@@ -153,7 +154,7 @@ class Autopilot:
                 self._drain(self.gcs_sock, self._on_gcs)
                 next_chores = now + CHORES_S
             if self.flight is not None:  # lockstep: the next state is due within microseconds
-                got = recv_spinning(self.sim_sock)
+                got = recv_spinning(self.sim_sock, self.opt.spin_s)
                 if got is not None:
                     self._on_sim(*got)
                     continue

@@ -101,7 +101,7 @@ class Worker:
         self.uploaded = False
 
     def start(self) -> None:
-        instance, self.claim = claim_instance(100 + 7 * self.index)
+        instance, self.claim = claim_instance(100 + self.index)   # consecutive: one CPU each
         self.pair = Pair(instance, self.controller, self.mission.start_ned, 0.0, self.log_dir / f"w{self.index}",
                          sim_args=("--exit-with-parent",), fc_args=("--exit-with-parent",)).start()
         self.link = Link(self.pair.url, timeout_s=20)

@@ -42,6 +42,17 @@ def free_instance(start: int = 0) -> int:
     raise RuntimeError("no free simulator instance: every port pair up to 4000 is taken")
 
 
+def cpu_for(instance: int) -> int | None:
+    """The CPU a pair on ``instance`` runs on: this machine's CPUs in turn, so pairs on
+    consecutive instances get different ones. A pair's two processes share it and block on
+    their sockets instead of spinning (quadlib.spin says why). QUADTUNE_PIN=0 in the
+    environment leaves pairs unpinned and spinning."""
+    if os.environ.get("QUADTUNE_PIN", "1") == "0":
+        return None
+    cpus = sorted(os.sched_getaffinity(0))
+    return cpus[instance % len(cpus)]
+
+
 CLAIMS_DIR = Path(tempfile.gettempdir()) / "quadtune-instances"
 
 
@@ -96,6 +107,7 @@ class Pair:
     log_dir: Path = Path("runs/fc")
     sim_args: tuple = ()
     fc_args: tuple = ()
+    cpu: int | None = -1                # -1: cpu_for(instance); None: not pinned
     procs: list = field(default_factory=list)
     stderr: list = field(default_factory=list)
 
@@ -107,11 +119,13 @@ class Pair:
         """Start both and return once each has said it is listening (the first run of a
         fresh install compiles the numba kernels before that: tens of seconds)."""
         env = {**os.environ, "PYTHONUNBUFFERED": "1"}
+        cpu = cpu_for(self.instance) if self.cpu == -1 else self.cpu
+        pin = () if cpu is None else ("--cpu", str(cpu))
         n, e, d = self.start_ned
         sim = [sys.executable, "-m", "sitl", "--instance", str(self.instance), "--start-ned", f"{n},{e},{d}",
-               "--speedup", str(self.speedup), *self.sim_args]
+               "--speedup", str(self.speedup), *pin, *self.sim_args]
         fc = [sys.executable, "-m", "fc", "--instance", str(self.instance), "--controller", self.controller,
-              "--log-dir", str(self.log_dir), *self.fc_args]
+              "--log-dir", str(self.log_dir), *pin, *self.fc_args]
         for cmd, banner in ((sim, "sitl: instance"), (fc, "fc: instance")):
             proc = subprocess.Popen(cmd, stdout=subprocess.DEVNULL, stderr=subprocess.PIPE, text=True,
                                     env=env, start_new_session=True)

@@ -26,3 +26,11 @@ def exit_with_parent(stop, period_s: float = 0.5) -> None:
             time.sleep(period_s)
         stop()
     threading.Thread(target=watch, daemon=True, name="exit-with-parent").start()
+
+
+def pin_to_cpu(cpu: int) -> None:
+    """Run this process on CPU ``cpu`` only; ValueError naming the CPUs allowed otherwise."""
+    allowed = sorted(os.sched_getaffinity(0))
+    if cpu not in allowed:
+        raise ValueError(f"--cpu {cpu} is not one of this machine's CPUs ({', '.join(map(str, allowed))})")
+    os.sched_setaffinity(0, {cpu})

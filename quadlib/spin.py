@@ -5,6 +5,13 @@ machine is several hundred microseconds — most of a lockstep step. The peer us
 answers within a few tens of microseconds, so we first poll without blocking, yielding
 the CPU between polls (other runnable processes, such as a second simulator pair, get
 it), and only then block. The spin is bounded, so an idle link costs no CPU.
+
+That is for a simulator and a flight controller on different CPUs. Pinned to one CPU
+(``--cpu``, what gcs.processes.Pair does by default) they never spin (spin 0): in lockstep
+only one of them has work at any moment, the CPU never idles, and a blocked peer is
+woken on the same CPU at once. Measured on this 2-vCPU VM, a figure-8 then takes 0.39 s
+instead of 0.45 s spinning across two CPUs, and the second CPU is free for a second pair:
+a spinning peer slows the sibling vCPU's work by up to 40 %.
 """
 from __future__ import annotations
 

@@ -7,10 +7,11 @@ import socket
 import sys
 
 from quadlib.config import ConfigError
-from quadlib.lifecycle import on_stop
+from quadlib.lifecycle import on_stop, pin_to_cpu
 from quadlib.simlink import sim_port
 from quadlib.vehicle import DEFAULT_VEHICLE, load_vehicle
 from quadlib import frames
+from quadlib.spin import SPIN_S
 from sitl.server import LockstepServer, ServerOptions
 from sitl import kernel
 from sitl.world import SimVehicle
@@ -46,6 +47,8 @@ def parse_args(argv):
     p.add_argument("--loss", type=float, default=0.0, help="inject datagram loss in [0, 1) both ways (testing)")
     p.add_argument("--loss-seed", type=int, default=0)
     p.add_argument("--exit-with-parent", action="store_true", help="stop when the launching process dies")
+    p.add_argument("--cpu", type=int, help="run on this CPU only, waiting on the socket without spinning "
+                                           "(give the flight controller the same one: quadlib.spin)")
     args = p.parse_args(argv)
     if not 0.0 <= args.loss < 1.0:
         p.error(f"--loss must be in [0, 1), got {args.loss}")
@@ -58,7 +61,9 @@ def main(argv=None) -> int:
     args = parse_args(sys.argv[1:] if argv is None else argv)
     try:
         params = load_vehicle(args.vehicle)
-    except ConfigError as exc:
+        if args.cpu is not None:
+            pin_to_cpu(args.cpu)
+    except (ConfigError, ValueError) as exc:
         print(f"sitl: {exc}", file=sys.stderr)
         return 2
     start = frames.pos_ned_to_enu(*args.start_ned)
@@ -74,7 +79,8 @@ def main(argv=None) -> int:
         return 2
     server = LockstepServer(vehicle, sock, ServerOptions(control_hz=args.control_hz, speedup=args.speedup,
                                                          resend_s=args.resend_ms / 1000.0, loss=args.loss,
-                                                         loss_seed=args.loss_seed))
+                                                         loss_seed=args.loss_seed,
+                                                         spin_s=SPIN_S if args.cpu is None else 0.0))
 
     on_stop(lambda: setattr(server, "running", False), args.exit_with_parent)
     print(f"sitl: instance {args.instance} on udp 127.0.0.1:{port}, physics {args.physics_hz:g} Hz, "

@@ -21,7 +21,7 @@ from quadlib import fastlink, simlink
 import numpy as np
 
 from quadlib.jit import COMPILED
-from quadlib.spin import recv_spinning
+from quadlib.spin import SPIN_S, recv_spinning
 from sitl import kernel, telemetry
 from sitl.world import Contact, SimVehicle
 
@@ -35,6 +35,7 @@ class ServerOptions:
     resend_s: float = 0.010
     loss: float = 0.0             # injected datagram loss, each direction, for tests
     loss_seed: int = 0
+    spin_s: float = SPIN_S        # 0 when pinned to the flight controller's CPU (quadlib.spin)
 
 
 class LockstepServer:
@@ -216,7 +217,7 @@ class LockstepServer:
             if now >= next_hb:
                 self._heartbeat()
                 next_hb = now + HEARTBEAT_PERIOD_S
-            got = recv_spinning(self.sock) if self.peer is not None else None
+            got = recv_spinning(self.sock, self.opt.spin_s) if self.peer is not None else None
             if got is None:
                 if not select.select([self.sock], [], [], self.opt.resend_s)[0]:
                     if self.peer is not None:
