@@ -13,6 +13,7 @@ from __future__ import annotations
 import json
 import os
 import statistics
+import sys
 import time
 from pathlib import Path
 
@@ -46,47 +47,63 @@ def in_process(mission: Mission, controller: str):
 
 
 def step_breakdown(mission: Mission, controller: str, steps: int = 2000) -> dict:
-    """Per control step, µs: physics, FC flight core, and the MAVLink codec of both links."""
-    from fc.flight import Flight
-    from fc.executor import mission_plan
-    from fc.param_store import ParamStore
+    """Per control step, µs, on the processes' own hot paths run in one process: the
+    simulator's period (LockstepServer, compiled in flight) split into physics (its RK4
+    steps, timed again alone) and codec; the FC's decode, flight step and encode."""
     from fc.control import ControlModel
-    from quadlib import fastlink, frames, simlink
+    from fc.executor import mission_plan
+    from fc.flight import Flight
+    from fc.param_store import ParamStore
+    from quadlib import frames, simlink, wire
     from quadlib.vehicle import load_vehicle
-    from sitl import telemetry
+    from sitl import kernel
+    from sitl.server import LockstepServer, ServerOptions
     from sitl.world import SimVehicle
 
     v = load_vehicle()
     store = ParamStore(controller)
-    sim = SimVehicle(v, start_position_m=(*mission.start_m, 0.0))
-    rng = telemetry.noise_generator(sim)
-    ctl = store.make_controller(ControlModel.from_params(v), 0.004)
-    s = telemetry.sample(sim, 0, rng)
-    flight = Flight(ctl, mission_plan(mission.items, mission.home, frames.pos_ned_to_enu(*s.pos_ned_m),
-                                      store.speeds()), store.limits(), 0)
-    sim_mav, fc_mav = simlink.new_mavlink(1, 25), simlink.new_mavlink(1, 1)
-    t_phys = t_ctl = t_codec = 0.0
+    server = LockstepServer(SimVehicle(v, start_position_m=(*mission.start_m, 0.0)), None, ServerOptions(),
+                            log=sys.stderr)
+    sent = []
+    server._send = sent.append
+    server._send_state()
+    sim = server.vehicle
+    ctl = store.make_controller(ControlModel.from_params(v), 1.0 / server.opt.control_hz)
+    flight = None
+    fc_mav, state_in, controls_out = simlink.new_mavlink(1, 1), np.zeros(15), np.zeros(128, np.uint8)
+    t_phys = t_sim = t_ctl = t_codec = 0.0
     pc = time.perf_counter
+    n, h = server._steps
     for k in range(steps):
         a = pc()
-        frames = fastlink.split(simlink.encode_sample(sim_mav, s))
-        s2 = simlink.sample_from_fields(frames[0][1], frames[1][1][1])
+        _, stamp = wire.get_state(sent[-1], state_in)
+        s = simlink.sample_from_state(stamp, state_in.tolist())
         b = pc()
-        controls = flight.step(s2)
+        if flight is None:
+            flight = Flight(ctl, mission_plan(mission.items, mission.home, frames.pos_ned_to_enu(*s.pos_ned_m),
+                                              store.speeds()), store.limits(), 0)
+        controls = flight.step(s)
         c = pc()
-        cmd = fastlink.split(simlink.encode_controls(fc_mav, s2.time_usec, controls))[0][1][2:6]
+        size = wire.put_controls(controls_out, s.time_usec, controls, fc_mav.seq, 1, 1)
+        fc_mav.seq = (fc_mav.seq + 1) % 256
+        answer = bytes(controls_out[:size])
         d = pc()
-        sim.advance(telemetry.rotor_command(sim, cmd), 0.004)
-        s = telemetry.sample(sim, (k + 1) * 4000, rng)
-        e = pc()
-        t_codec += (b - a) + (d - c)
-        t_ctl += c - b
-        t_phys += e - d
         if flight.outcome is not None:
             steps = k + 1
             break
+        x = sim.x.copy()
+        cmd = np.array(sim.saturate([sim.body.omega_max * min(max(u, 0.0), 1.0) for u in controls]))
+        e = pc()
+        kernel.rk4_steps(x, cmd, h, *sim.kernel_constants, n)
+        f = pc()
+        server.handle_datagram(answer, ("127.0.0.1", 0))
+        g = pc()
+        t_codec += (b - a) + (d - c)
+        t_ctl += c - b
+        t_phys += f - e
+        t_sim += g - f
     return {"physics_us": 1e6 * t_phys / steps, "control_us": 1e6 * t_ctl / steps,
-            "mavlink_codec_us": 1e6 * t_codec / steps}
+            "mavlink_codec_us": 1e6 * (t_codec + t_sim - t_phys) / steps}
 
 
 def full_system(mission: Mission, controller: str, repeat: int, out: Path):
