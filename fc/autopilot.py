@@ -32,7 +32,7 @@ import numpy as np
 
 from quadlib import fastlink, flightlog, frames, simlink, wire
 from quadlib.jit import COMPILED
-from quadlib.spin import SPIN_S, recv_spinning
+from quadlib.spin import SPIN_S, block_in_recv, recv_blocking, recv_spinning
 from quadlib import mission as M
 from quadlib.params import BY_NAME, PARAMS
 from quadlib.vehicle import VehicleParams
@@ -140,6 +140,9 @@ class Autopilot:
 
     # -- the loop ------------------------------------------------------------------
     def run(self) -> None:
+        blocking = self.opt.spin_s <= 0.0   # pinned beside the simulator: wait in recvfrom (quadlib.spin)
+        if blocking:
+            block_in_recv(self.sim_sock, CHORES_S)
         next_sim_hb = next_chores = 0.0
         while self.running:
             now = time.monotonic()
@@ -154,7 +157,10 @@ class Autopilot:
                 self._drain(self.gcs_sock, self._on_gcs)
                 next_chores = now + CHORES_S
             if self.flight is not None:  # lockstep: the next state is due within microseconds
-                got = recv_spinning(self.sim_sock, self.opt.spin_s)
+                try:
+                    got = recv_blocking(self.sim_sock) if blocking else recv_spinning(self.sim_sock, self.opt.spin_s)
+                except OSError:
+                    got = None
                 if got is not None:
                     self._on_sim(*got)
                     continue
@@ -168,7 +174,7 @@ class Autopilot:
     def _drain(self, sock, handler) -> None:
         for _ in range(64):
             try:
-                data, addr = sock.recvfrom(65536)
+                data, addr = sock.recvfrom(65536, socket.MSG_DONTWAIT)
             except (BlockingIOError, ConnectionRefusedError):
                 return
             except OSError:

@@ -124,17 +124,22 @@ def full_system(mission: Mission, controller: str, repeat: int, out: Path):
     return startup, walls, logs
 
 
-def campaign_throughput(mission: Mission, controller: str, workers: int, missions: int, out: Path) -> float:
-    """Missions per minute once the pairs are up, ``workers`` pairs in parallel (a campaign's pool)."""
+def campaign_throughput(mission: Mission, controller: str, workers: int, missions: int, out: Path,
+                        batches: int = 1) -> list[float]:
+    """Missions per minute once the pairs are up, ``workers`` pairs in parallel (a campaign's
+    pool): one figure per batch of ``missions``, all on the same pairs."""
     from gcs.campaign import LocalPool
 
     pool = LocalPool(controller, mission, workers, out / "campaign-logs")
     try:
         for w in pool.workers:
             w.start()
-        t0 = time.perf_counter()
-        pool.fly([(k, {}) for k in range(missions)], 300.0, lambda key, summary: None)
-        return 60.0 * missions / (time.perf_counter() - t0)
+        rates = []
+        for _ in range(batches):
+            t0 = time.perf_counter()
+            pool.fly([(k, {}) for k in range(missions)], 300.0, lambda key, summary: None)
+            rates.append(60.0 * missions / (time.perf_counter() - t0))
+        return rates
     finally:
         pool.close()
 
@@ -152,8 +157,8 @@ def run(mission: Mission, controller: str = "smc", repeat: int = 3, campaign_mis
             raise BenchError("the full system and the in-process loop did not fly bit-identical logs")
     flight_s = float(ref[-1, 0])
     idx = flightlog.log_indices(ref)["total"]
-    one = [campaign_throughput(mission, controller, 1, campaign_missions, out)]
-    many = [campaign_throughput(mission, controller, workers, campaign_missions * workers, out)]
+    one = campaign_throughput(mission, controller, 1, campaign_missions, out, repeat)
+    many = campaign_throughput(mission, controller, workers, campaign_missions * workers, out, repeat)
     runs = [step_breakdown(mission, controller) for _ in range(3)]
     step = {k: min(r[k] for r in runs) for k in runs[0]}   # the least disturbed of three passes
     fs_step_us = 1e6 * statistics.median(fs_walls) / len(ref)
@@ -166,9 +171,9 @@ def run(mission: Mission, controller: str = "smc", repeat: int = 3, campaign_mis
         "full_system": {"wall_s": stats(fs_walls), "rtf": stats([flight_s / w for w in fs_walls]),
                         "startup_s": startup},
         "ratio_full_to_in_process": statistics.median(fs_walls) / statistics.median(ip_walls),
-        "campaign": {"workers": workers, "missions_per_min_1": one[0], "missions_per_min_n": many[0],
-                     "parallel_efficiency": many[0] / (workers * one[0]),
-                     "paper_campaign_500_min": 500.0 / many[0]},
+        "campaign": {"workers": workers, "missions_per_min_1": stats(one), "missions_per_min_n": stats(many),
+                     "parallel_efficiency": statistics.median(many) / (workers * statistics.median(one)),
+                     "paper_campaign_500_min": 500.0 / statistics.median(many)},
         "step_breakdown_us": step,
     }
     return result
@@ -183,8 +188,8 @@ def table(r: dict) -> str:
         f"{'full system (2 processes, UDP)':<34} wall {f(fs['wall_s'])} s   real-time factor {f(fs['rtf'], '{:.1f}')}",
         f"{'  process start-up (once)':<34} {fs['startup_s']:.3f} s",
         f"{'full / in-process':<34} {r['ratio_full_to_in_process']:.2f}",
-        f"{'campaign, 1 worker':<34} {c['missions_per_min_1']:.1f} missions/min",
-        f"{'campaign, ' + str(c['workers']) + ' workers':<34} {c['missions_per_min_n']:.1f} missions/min   "
+        f"{'campaign, 1 worker':<34} {f(c['missions_per_min_1'], '{:.1f}')} missions/min",
+        f"{'campaign, ' + str(c['workers']) + ' workers':<34} {f(c['missions_per_min_n'], '{:.1f}')} missions/min   "
         f"parallel efficiency {c['parallel_efficiency']:.2f}",
         f"{'  500 missions (paper campaign)':<34} {c['paper_campaign_500_min']:.1f} min",
         "per control step (µs): " + ", ".join(f"{k.replace('_us', '')} {v:.1f}" for k, v in r["step_breakdown_us"].items()),

@@ -21,7 +21,7 @@ from quadlib import fastlink, simlink
 import numpy as np
 
 from quadlib.jit import COMPILED
-from quadlib.spin import SPIN_S, recv_spinning
+from quadlib.spin import SPIN_S, block_in_recv, recv_blocking, recv_spinning
 from sitl import kernel, telemetry
 from sitl.world import Contact, SimVehicle
 
@@ -207,7 +207,11 @@ class LockstepServer:
     # --- the loop ------------------------------------------------------------------
     def run(self, max_wall_s: float | None = None) -> None:
         """Serve until ``running`` is cleared (signal) or ``max_wall_s`` passes."""
-        self.sock.setblocking(False)
+        blocking = self.opt.spin_s <= 0.0   # pinned beside the FC: wait in recvfrom (quadlib.spin)
+        if blocking:
+            block_in_recv(self.sock, self.opt.resend_s)
+        else:
+            self.sock.setblocking(False)
         start = time.monotonic()
         next_hb = start
         while self.running:
@@ -217,6 +221,19 @@ class LockstepServer:
             if now >= next_hb:
                 self._heartbeat()
                 next_hb = now + HEARTBEAT_PERIOD_S
+            if blocking:
+                try:
+                    got = recv_blocking(self.sock)
+                except OSError:   # e.g. ICMP port unreachable from a peer that went away
+                    self.counts["socket_error"] += 1
+                    continue
+                if got is None:
+                    if self.peer is not None:
+                        self.counts["resent"] += 1
+                        self._send_state()
+                    continue
+                self.handle_datagram(*got)
+                continue
             got = recv_spinning(self.sock, self.opt.spin_s) if self.peer is not None else None
             if got is None:
                 if not select.select([self.sock], [], [], self.opt.resend_s)[0]:

@@ -53,8 +53,10 @@ def test_figure8_mission_lands_disarms_and_repeats_bit_for_bit(tmp_path):
         assert np.array_equal(data, data2) and rep2.log_path != rep.log_path
 
 
-def test_five_percent_loss_on_the_simulator_link_changes_no_bit(tmp_path):
-    with pair(63, tmp_path, sim_args=("--loss", "0.05", "--loss-seed", "9", "--resend-ms", "3")) as (link, sim, _):
+@pytest.mark.parametrize("pin", [(), ("--cpu", "0")], ids=["spinning", "pinned-blocking"])
+def test_five_percent_loss_on_the_simulator_link_changes_no_bit(tmp_path, pin):
+    with pair(63, tmp_path, sim_args=("--loss", "0.05", "--loss-seed", "9", "--resend-ms", "3", *pin),
+              fc_args=pin) as (link, sim, _):
         _, data, _ = fly(link, hop_items())
     assert np.array_equal(data, in_process(hop_items()))
 

@@ -68,8 +68,9 @@ def test_lockstep_matches_in_process_world_bit_for_bit(sim):
     assert got[-1].pos_ned_m[2] < -0.05  # it lifted off (NED z negative is up)
 
 
-def test_five_percent_loss_both_ways_gives_identical_trajectory(sim):
-    proc = sim(42, "--loss", "0.05", "--loss-seed", "3", "--resend-ms", "3")
+@pytest.mark.parametrize("pin", [(), ("--cpu", "0")], ids=["spinning", "blocking-in-recv"])
+def test_five_percent_loss_both_ways_gives_identical_trajectory(sim, pin):
+    proc = sim(42, "--loss", "0.05", "--loss-seed", "3", "--resend-ms", "3", *pin)
     got = fly(42, 200, loss=0.05)
     assert got == in_process(200)
     err = stop(proc)
@@ -98,8 +99,9 @@ def test_reset_returns_initial_state(sim):
     peer.close()
 
 
-def test_garbage_and_bad_controls_are_survived_and_reported_once(sim):
-    proc = sim(45)
+@pytest.mark.parametrize("pin", [(), ("--cpu", "0")], ids=["spinning", "blocking-in-recv"])
+def test_garbage_and_bad_controls_are_survived_and_reported_once(sim, pin):
+    proc = sim(45, *pin)
     junk = socket.socket(socket.AF_INET, socket.SOCK_DGRAM)
     for n in range(50):
         junk.sendto(bytes([0xFD, n, 0, 0, 0]) + bytes(range(n)), ("127.0.0.1", sim_port(45)))
