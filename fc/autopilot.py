@@ -281,11 +281,12 @@ class Autopilot:
         self.armed = False
         self.sub_mode = SUB_LOITER
         self.missions.locked = False
-        summary = f.summary()
+        data = f.log_array()   # once: 7 ms for a figure-8
+        summary = f.summary(data)
         path = self.opt.log_dir / f"instance{self.opt.instance}" / f"flight-{self.flights_flown:04d}.npy"
         meta = {"controller": f.controller.name, "outcome": summary["outcome"], "gains": _gains_dict(f),
                 "control_period_s": f.controller.dt_s, "instance": self.opt.instance}
-        flightlog.write(path, f.rows, meta)
+        flightlog.write(path, data, meta)
         self.last_log = path.resolve()
         severity = mav.MAV_SEVERITY_INFO if summary["completed"] else mav.MAV_SEVERITY_WARNING
         self.text(f"flight {self.flights_flown} ended: {f.outcome.value}", severity)

@@ -103,11 +103,16 @@ class Flight:
             self.outcome = outcome
         self.controls = (0.0, 0.0, 0.0, 0.0)
 
-    def summary(self) -> dict:
-        """Indices (float64) over the whole flight and the flags the GCS needs."""
+    def log_array(self):
+        """The log rows as one float64 array (rows × flightlog.COLUMNS)."""
         import numpy as np
 
-        data = np.asarray(self.rows, dtype=float).reshape(-1, len(flightlog.COLUMNS))
+        return np.asarray(self.rows, dtype=float).reshape(-1, len(flightlog.COLUMNS))
+
+    def summary(self, data=None) -> dict:
+        """Indices (float64) over the whole flight (``data``: log_array(), if already made)
+        and the flags the GCS needs."""
+        data = self.log_array() if data is None else data
         idx = flightlog.log_indices(data)
         out = self.outcome
         return {"completed": out is Outcome.COMPLETED, "crashed": out is Outcome.CRASHED,
