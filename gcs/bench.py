@@ -46,6 +46,24 @@ def in_process(mission: Mission, controller: str):
     return time.perf_counter() - t0, np.asarray(f.rows, dtype=float)
 
 
+def _in_process_walls(mission: Mission, controller: str, repeat: int) -> list[float]:
+    in_process(mission, controller)   # numba's cache loads on the first flight of a process
+    return [in_process(mission, controller)[0] for _ in range(repeat)]
+
+
+def machine_efficiency(mission: Mission, controller: str, workers: int, repeat: int) -> float:
+    """What this machine gives ``workers`` independent CPU-bound processes: the in-process
+    loop's median wall time alone over its median with ``workers`` copies running at once
+    (1 on a machine whose cores do not slow each other down). The yardstick for the
+    campaign's parallel efficiency."""
+    import multiprocessing
+
+    alone = statistics.median(_in_process_walls(mission, controller, repeat))
+    with multiprocessing.get_context("spawn").Pool(workers) as pool:
+        runs = pool.starmap(_in_process_walls, [(mission, controller, repeat)] * workers)
+    return alone / statistics.median(w for r in runs for w in r)
+
+
 def step_breakdown(mission: Mission, controller: str, steps: int = 2000) -> dict:
     """Per control step, µs, on the processes' own hot paths run in one process: the
     simulator's period (LockstepServer, compiled in flight) split into physics (its RK4
@@ -159,6 +177,7 @@ def run(mission: Mission, controller: str = "smc", repeat: int = 3, campaign_mis
     idx = flightlog.log_indices(ref)["total"]
     one = campaign_throughput(mission, controller, 1, campaign_missions, out, repeat)
     many = campaign_throughput(mission, controller, workers, campaign_missions * workers, out, repeat)
+    machine = machine_efficiency(mission, controller, workers, repeat)
     runs = [step_breakdown(mission, controller) for _ in range(3)]
     step = {k: min(r[k] for r in runs) for k in runs[0]}   # the least disturbed of three passes
     fs_step_us = 1e6 * statistics.median(fs_walls) / len(ref)
@@ -173,6 +192,7 @@ def run(mission: Mission, controller: str = "smc", repeat: int = 3, campaign_mis
         "ratio_full_to_in_process": statistics.median(fs_walls) / statistics.median(ip_walls),
         "campaign": {"workers": workers, "missions_per_min_1": stats(one), "missions_per_min_n": stats(many),
                      "parallel_efficiency": statistics.median(many) / (workers * statistics.median(one)),
+                     "machine_efficiency": machine,
                      "paper_campaign_500_min": 500.0 / statistics.median(many)},
         "step_breakdown_us": step,
     }
@@ -191,6 +211,8 @@ def table(r: dict) -> str:
         f"{'campaign, 1 worker':<34} {f(c['missions_per_min_1'], '{:.1f}')} missions/min",
         f"{'campaign, ' + str(c['workers']) + ' workers':<34} {f(c['missions_per_min_n'], '{:.1f}')} missions/min   "
         f"parallel efficiency {c['parallel_efficiency']:.2f}",
+        f"{'  the machine, same load':<34} {c['workers']} in-process loops at once: efficiency "
+        f"{c['machine_efficiency']:.2f}",
         f"{'  500 missions (paper campaign)':<34} {c['paper_campaign_500_min']:.1f} min",
         "per control step (µs): " + ", ".join(f"{k.replace('_us', '')} {v:.1f}" for k, v in r["step_breakdown_us"].items()),
         f"bit-identical logs: yes; total IAE {r['indices']['iae']:.6f}",

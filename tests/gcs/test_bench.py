@@ -23,4 +23,5 @@ def test_bench_runs_at_a_tiny_size(tmp_path):
         assert b[key]["wall_s"]["median"] > 0 and b[key]["rtf"]["median"] > 0
     assert b["campaign"]["workers"] == 2 and b["campaign"]["missions_per_min_n"]["median"] > 0
     assert set(b["step_breakdown_us"]) >= {"physics_us", "control_us", "mavlink_codec_us", "socket_and_scheduling_us"}
+    assert 0 < b["campaign"]["machine_efficiency"] < 2
     assert "real-time factor" in r.stdout and "parallel efficiency" in r.stdout
