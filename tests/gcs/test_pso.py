@@ -3,7 +3,6 @@ from __future__ import annotations
 
 import numpy as np
 import pytest
-import pyswarms as ps
 
 from gcs.pso import PSO, PSOConfig
 
@@ -50,9 +49,12 @@ def test_non_finite_fitness_is_refused():
 
 
 @pytest.mark.parametrize("f, lo, hi", [(sphere, -5.12, 5.12), (rastrigin, -5.12, 5.12)])
-def test_matches_pyswarms_global_best_with_the_same_constants_and_budget(f, lo, hi):
+def test_matches_pyswarms_global_best_with_the_same_constants_and_budget(f, lo, hi, tmp_path, monkeypatch):
     """Independent reference: pyswarms' GlobalBestPSO, λ = 0.6, c1 = c2 = 1.8, 10 × 50, over
     20 seeds each. Both must reach the same quality (medians within a factor of 3)."""
+    monkeypatch.chdir(tmp_path)   # pyswarms opens ./report.log on import: not in the checkout
+    import pyswarms as ps
+
     ours, theirs = [], []
     d = 3
     for seed in range(20):
