@@ -20,6 +20,7 @@ import time
 from dataclasses import dataclass, field
 from pathlib import Path
 
+import numpy as np
 from pymavlink.dialects.v20 import common as mav
 
 from fc.control import ControlModel
@@ -28,8 +29,6 @@ from fc.flight import Flight, Outcome
 from fc.mission_server import MissionServer
 from fc.param_store import ParamStore
 from fc import telemetry
-import numpy as np
-
 from quadlib import fastlink, flightlog, frames, simlink, wire
 from quadlib.jit import COMPILED
 from quadlib.spin import SPIN_S, block_in_recv, recv_blocking, recv_spinning
@@ -190,7 +189,7 @@ class Autopilot:
             if found != wire.NOT_FAST:
                 return
         fast = fastlink.split(data)
-        if fast is not None:  # the hot path: ODOMETRY + EXTENDED_SYS_STATE, no pymavlink
+        if fast is not None:  # the same without numba, in Python: still no pymavlink
             odo, landed = None, mav.MAV_LANDED_STATE_UNDEFINED
             for msgid, f in fast:
                 if msgid == fastlink.ODOMETRY.id:

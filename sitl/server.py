@@ -17,9 +17,9 @@ import time
 from collections import Counter
 from dataclasses import dataclass
 
-from quadlib import fastlink, simlink
 import numpy as np
 
+from quadlib import fastlink, simlink
 from quadlib.jit import COMPILED
 from quadlib.spin import SPIN_S, block_in_recv, recv_blocking, recv_spinning
 from sitl import kernel, telemetry
