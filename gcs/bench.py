@@ -22,7 +22,7 @@ import numpy as np
 from gcs import fly as flying
 from gcs.link import Link
 from gcs.missionfile import Mission
-from gcs.processes import Pair, free_instance
+from gcs.processes import Pair, claim_instance
 from quadlib import flightlog
 
 
@@ -125,21 +125,27 @@ def step_breakdown(mission: Mission, controller: str, steps: int = 2000) -> dict
 
 
 def full_system(mission: Mission, controller: str, repeat: int, out: Path):
-    instance = free_instance(300)
-    t0 = time.perf_counter()
-    pair = Pair(instance, controller, mission.start_ned, 0.0, out / "fc-logs").start()
+    """(start-up seconds of ``repeat`` pairs, wall seconds of ``repeat`` flights on the first
+    one, their logs). Start-up: from launching both processes to a connected link."""
+    instance, claim = claim_instance(300)
+    startups, walls, logs = [], [], []
     try:
-        link = Link(pair.url, timeout_s=30)
-        startup = time.perf_counter() - t0
-        walls, logs = [], []
-        for _ in range(repeat):
-            summary, data = flying.fly(link, mission, controller)
-            walls.append(summary["wall_time_s"])
-            logs.append(data)
-        link.close()
+        for k in range(repeat):
+            t0 = time.perf_counter()
+            pair = Pair(instance, controller, mission.start_ned, 0.0, out / "fc-logs").start()
+            try:
+                link = Link(pair.url, timeout_s=30)
+                startups.append(time.perf_counter() - t0)
+                for _ in range(repeat if k == 0 else 0):
+                    summary, data = flying.fly(link, mission, controller)
+                    walls.append(summary["wall_time_s"])
+                    logs.append(data)
+                link.close()
+            finally:
+                pair.stop()
     finally:
-        pair.stop()
-    return startup, walls, logs
+        os.close(claim)
+    return startups, walls, logs
 
 
 def campaign_throughput(mission: Mission, controller: str, workers: int, missions: int, out: Path,
@@ -168,7 +174,7 @@ def run(mission: Mission, controller: str = "smc", repeat: int = 3, campaign_mis
     workers = workers or os.cpu_count() or 1
     ip = [in_process(mission, controller) for _ in range(repeat)]
     ip_walls = [w for w, _ in ip]
-    startup, fs_walls, fs_logs = full_system(mission, controller, repeat, out)
+    startups, fs_walls, fs_logs = full_system(mission, controller, repeat, out)
     ref = ip[0][1]
     for log in fs_logs + [d for _, d in ip]:
         if not np.array_equal(log, ref):
@@ -188,7 +194,7 @@ def run(mission: Mission, controller: str = "smc", repeat: int = 3, campaign_mis
         "indices": idx, "bit_identical": True,
         "in_process": {"wall_s": stats(ip_walls), "rtf": stats([flight_s / w for w in ip_walls])},
         "full_system": {"wall_s": stats(fs_walls), "rtf": stats([flight_s / w for w in fs_walls]),
-                        "startup_s": startup},
+                        "startup_s": stats(startups)},
         "ratio_full_to_in_process": statistics.median(fs_walls) / statistics.median(ip_walls),
         "campaign": {"workers": workers, "missions_per_min_1": stats(one), "missions_per_min_n": stats(many),
                      "parallel_efficiency": statistics.median(many) / (workers * statistics.median(one)),
@@ -206,7 +212,7 @@ def table(r: dict) -> str:
         f"mission {r['mission']}, {r['controller']}, {r['flight_time_s']:.2f} s simulated, {r['control_steps']} control steps",
         f"{'in-process loop':<34} wall {f(ip['wall_s'])} s   real-time factor {f(ip['rtf'], '{:.1f}')}",
         f"{'full system (2 processes, UDP)':<34} wall {f(fs['wall_s'])} s   real-time factor {f(fs['rtf'], '{:.1f}')}",
-        f"{'  process start-up (once)':<34} {fs['startup_s']:.3f} s",
+        f"{'  process start-up (once a pair)':<34} {f(fs['startup_s'])} s",
         f"{'full / in-process':<34} {r['ratio_full_to_in_process']:.2f}",
         f"{'campaign, 1 worker':<34} {f(c['missions_per_min_1'], '{:.1f}')} missions/min",
         f"{'campaign, ' + str(c['workers']) + ' workers':<34} {f(c['missions_per_min_n'], '{:.1f}')} missions/min   "
