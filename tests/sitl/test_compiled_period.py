@@ -27,8 +27,8 @@ def commands(k):
     return (0.05,) * 4                                      # fall from the next hop: a crash
 
 
-def drive(compiled: bool, steps: int = 700):
-    srv = LockstepServer(SimVehicle(P, start_position_m=(3.0, 0.0, 0.0)), sock=None, options=ServerOptions(),
+def drive(compiled: bool, steps: int = 700, params=P):
+    srv = LockstepServer(SimVehicle(params, start_position_m=(3.0, 0.0, 0.0)), sock=None, options=ServerOptions(),
                          log=open("/dev/null", "w"))
     srv._compiled = compiled
     sent = []
@@ -54,3 +54,10 @@ def test_compiled_period_sends_the_python_periods_bytes():
     assert fast[2:] == plain[2:]
     assert fast[2].name == "CRASHED" and fast[3]["duplicate"] == 14 and fast[3]["steps"] == 700
     assert {"clamped", "nonfinite", "future"} <= fast[3].keys()
+
+
+def test_compiled_period_with_motor_lag_sends_the_python_periods_bytes():
+    lagged = P.replace(motor_time_constant_s=0.03)     # rotor speeds are states then
+    fast, plain = drive(True, 300, lagged), drive(False, 300, lagged)
+    assert fast[0] == plain[0] and np.array_equal(fast[1], plain[1]) and fast[2:] == plain[2:]
+    assert fast[1][13] != 0.0 and fast[2].name == "AIRBORNE"
