@@ -33,7 +33,7 @@ def crc(buf, start, stop, extra):
     """CRC-16/MCRF4XX (X.25) of buf[start:stop] followed by the byte ``extra``."""
     c = 0xFFFF
     for i in range(start, stop + 1):
-        v = extra if i == stop else buf[i]
+        v = extra if i == stop else int(buf[i])   # int: plain Python on a uint8 array must not wrap
         t = (v ^ (c & 0xFF)) & 0xFF
         t = (t ^ (t << 4)) & 0xFF
         c = ((c >> 8) ^ (t << 8) ^ (t << 3) ^ (t >> 4)) & 0xFFFF

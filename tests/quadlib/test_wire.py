@@ -2,7 +2,10 @@
 (tests/quadlib/test_fastlink.py ties fastlink to pymavlink), and read back what they wrote."""
 from __future__ import annotations
 
+import os
 import random
+import subprocess
+import sys
 
 import numpy as np
 
@@ -59,3 +62,29 @@ def test_readers_refuse_what_fastlink_refuses_and_huge_stamps():
     assert wire.get_state(data, np.zeros(15)) == (0, 0)        # clean, but no state in it
     huge = simlink.encode_controls(mav, 2 ** 60, (0.5,) * 4)
     assert wire.get_controls(huge, np.zeros(4)) == (wire.NOT_FAST, 0)
+
+
+PLAIN = """
+import numpy as np
+from quadlib import simlink, wire
+from quadlib.simlink import VehicleSample, f32s
+v = f32s([0.5 * k - 3.0 for k in range(13)])
+s = VehicleSample(123456, v[0:3], v[3:6], v[6:10], v[10:13], landed=False, crashed=True)
+tx, out = np.zeros(512, np.uint8), np.zeros(15)
+n = wire.put_state(tx, s.time_usec, np.array(v), -1, 2, 7, 1, 25)
+mav = simlink.new_mavlink(1, 25)
+mav.seq = 7
+assert bytes(tx[:n]) == simlink.encode_sample(mav, s)
+assert wire.get_state(bytes(tx[:n]), out) == (1, 123456) and tuple(out[:13].tolist()) == v
+n = wire.put_controls(tx, 4000, (0.5, 0.25, 0.0, 0.0), 3, 1, 1)
+mav = simlink.new_mavlink(1, 1)
+mav.seq = 3
+assert bytes(tx[:n]) == simlink.encode_controls(mav, 4000, (0.5, 0.25, 0.0, 0.0))
+print("plain ok")
+"""
+
+
+def test_the_frames_are_the_same_as_plain_python_without_numba():
+    r = subprocess.run([sys.executable, "-c", PLAIN], capture_output=True, text=True, timeout=120,
+                       env={**os.environ, "NUMBA_DISABLE_JIT": "1"})
+    assert r.returncode == 0 and "plain ok" in r.stdout, r.stderr
