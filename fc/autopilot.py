@@ -20,7 +20,6 @@ import time
 from dataclasses import dataclass, field
 from pathlib import Path
 
-import numpy as np
 from pymavlink.dialects.v20 import common as mav
 
 from fc.control import ControlModel
@@ -29,8 +28,7 @@ from fc.flight import Flight, Outcome
 from fc.mission_server import MissionServer
 from fc.param_store import ParamStore
 from fc import telemetry
-from quadlib import fastlink, flightlog, frames, simlink, wire
-from quadlib.jit import COMPILED
+from quadlib import flightlog, frames, simlink, wire
 from quadlib.spin import SPIN_S, block_in_recv, recv_blocking, recv_spinning
 from quadlib import mission as M
 from quadlib.params import BY_NAME, PARAMS
@@ -74,7 +72,7 @@ class Autopilot:
         self.mav = mav.MAVLink(None, srcSystem=opt.system_id, srcComponent=mav.MAV_COMP_ID_AUTOPILOT1)
         self.mav.robust_parsing = True
         self.sim_mav = simlink.new_mavlink(opt.system_id, simlink.FC_COMPONENT_ID)
-        self._state_in, self._controls_out = np.zeros(15), np.zeros(128, np.uint8)   # quadlib.wire's buffers
+        self.sim_end = wire.FcEnd(self.sim_mav)   # the hot path's frames, compiled
         self.missions = MissionServer(self.mav, self.send_gcs, opt.home, self.text)
         self.boot = time.monotonic()
         self.running = True
@@ -182,22 +180,10 @@ class Autopilot:
 
     # -- simulator link --------------------------------------------------------------
     def _on_sim(self, data: bytes, addr) -> None:
-        if COMPILED:  # the hot path: ODOMETRY + EXTENDED_SYS_STATE read by compiled code
-            found, stamp = wire.get_state(data, self._state_in)
-            if found == 1:
-                self._on_sample(simlink.sample_from_state(stamp, self._state_in.tolist()))
-            if found != wire.NOT_FAST:
-                return
-        fast = fastlink.split(data)
-        if fast is not None:  # the same without numba, in Python: still no pymavlink
-            odo, landed = None, mav.MAV_LANDED_STATE_UNDEFINED
-            for msgid, f in fast:
-                if msgid == fastlink.ODOMETRY.id:
-                    odo = f
-                elif msgid == fastlink.EXT_STATE.id:
-                    landed = f[1]
-            if odo is not None:
-                self._on_sample(simlink.sample_from_fields(odo, landed))
+        found, sample = self.sim_end.read(data)   # the hot path: ODOMETRY + EXTENDED_SYS_STATE
+        if found == 1:
+            self._on_sample(sample)
+        if found != wire.NOT_FAST:
             return
         msgs, _ = simlink.parse_datagram(self.sim_mav, data)
         odo = ext = None
@@ -235,13 +221,7 @@ class Autopilot:
         """One lockstep step: commands for state ``s``, sent unless the flight just ended."""
         controls = self.flight.step(s)
         self.answered_us = s.time_usec
-        if COMPILED:
-            m = self.sim_mav
-            n = wire.put_controls(self._controls_out, s.time_usec, controls, m.seq, m.srcSystem, m.srcComponent)
-            m.seq = (m.seq + 1) % 256
-            self.answer = bytes(self._controls_out[:n])
-        else:
-            self.answer = simlink.encode_controls(self.sim_mav, s.time_usec, controls)
+        self.answer = self.sim_end.controls(s.time_usec, controls)
         self._mission_progress()
         if self.flight.outcome is not None:
             self._end_flight()

@@ -74,7 +74,7 @@ def step_breakdown(mission: Mission, controller: str, steps: int = 2000) -> dict
     from fc.param_store import ParamStore
     from quadlib import frames, simlink, wire
     from quadlib.vehicle import load_vehicle
-    from sitl import kernel
+    from sitl import kernel, telemetry
     from sitl.server import LockstepServer, ServerOptions
     from sitl.world import SimVehicle
 
@@ -88,29 +88,26 @@ def step_breakdown(mission: Mission, controller: str, steps: int = 2000) -> dict
     sim = server.vehicle
     ctl = store.make_controller(ControlModel.from_params(v), 1.0 / server.opt.control_hz)
     flight = None
-    fc_mav, state_in, controls_out = simlink.new_mavlink(1, 1), np.zeros(15), np.zeros(128, np.uint8)
+    fc_end = wire.FcEnd(simlink.new_mavlink(1, 1))
     t_phys = t_sim = t_ctl = t_codec = 0.0
     pc = time.perf_counter
     n, h = server._steps
     for k in range(steps):
         a = pc()
-        _, stamp = wire.get_state(sent[-1], state_in)
-        s = simlink.sample_from_state(stamp, state_in.tolist())
+        _, s = fc_end.read(sent[-1])
         b = pc()
         if flight is None:
             flight = Flight(ctl, mission_plan(mission.items, mission.home, frames.pos_ned_to_enu(*s.pos_ned_m),
                                               store.speeds()), store.limits(), 0)
         controls = flight.step(s)
         c = pc()
-        size = wire.put_controls(controls_out, s.time_usec, controls, fc_mav.seq, 1, 1)
-        fc_mav.seq = (fc_mav.seq + 1) % 256
-        answer = bytes(controls_out[:size])
+        answer = fc_end.controls(s.time_usec, controls)
         d = pc()
         if flight.outcome is not None:
             steps = k + 1
             break
         x = sim.x.copy()
-        cmd = np.array(sim.saturate([sim.body.omega_max * min(max(u, 0.0), 1.0) for u in controls]))
+        cmd = np.array(sim.saturate(telemetry.rotor_command(sim, controls)))
         e = pc()
         kernel.rk4_steps(x, cmd, h, *sim.kernel_constants, n)
         f = pc()

@@ -124,13 +124,6 @@ def sample_from_fields(f, landed_state: int) -> VehicleSample:
                          crashed=f[60] == QUALITY_CRASHED)
 
 
-def sample_from_state(time_usec: int, v: list) -> VehicleSample:
-    """The VehicleSample of quadlib.wire.get_state's output, as a list."""
-    return VehicleSample(time_usec=time_usec, pos_ned_m=tuple(v[0:3]), vel_ned_m_s=tuple(v[3:6]),
-                         q_ned_frd=tuple(v[6:10]), rates_frd_rad_s=tuple(v[10:13]), landed=v[14] == ON_GROUND,
-                         crashed=v[13] == QUALITY_CRASHED)
-
-
 def decode_sample(odometry, landed_state: int) -> VehicleSample:
     """The VehicleSample an ODOMETRY message (pymavlink) and the landed state beside it carry."""
     o = odometry

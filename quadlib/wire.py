@@ -11,7 +11,7 @@ from __future__ import annotations
 
 import numpy as np
 
-from quadlib import fastlink
+from quadlib import fastlink, simlink
 from quadlib.jit import njit
 
 NOT_FAST = -1
@@ -209,6 +209,33 @@ def get_controls(rx, out):
     for j in range(4):
         out[j] = _get_f32(rx, 10, n, 16 + 4 * j, f32, f32_bytes)
     return 1, stamp
+
+
+class FcEnd:
+    """The flight controller's end of the lockstep link, on these frames: a datagram from
+    the simulator → VehicleSample, commands → the HIL_ACTUATOR_CONTROLS datagram, its
+    sequence number counted on the pymavlink object ``mav`` (as simlink.encode_controls)."""
+
+    def __init__(self, mav):
+        self.mav = mav
+        self._state, self._tx = np.zeros(15), np.zeros(128, np.uint8)
+
+    def read(self, data: bytes):
+        """(found, sample) as get_state: (1, the sample), (0, None) for a clean datagram
+        without state, (NOT_FAST, None) for one to hand to pymavlink."""
+        found, stamp = get_state(data, self._state)
+        if found != 1:
+            return found, None
+        v = self._state.tolist()
+        return 1, simlink.VehicleSample(time_usec=stamp, pos_ned_m=tuple(v[0:3]), vel_ned_m_s=tuple(v[3:6]),
+                                        q_ned_frd=tuple(v[6:10]), rates_frd_rad_s=tuple(v[10:13]),
+                                        landed=v[14] == simlink.ON_GROUND, crashed=v[13] == simlink.QUALITY_CRASHED)
+
+    def controls(self, time_usec: int, controls) -> bytes:
+        m = self.mav
+        n = put_controls(self._tx, time_usec, controls, m.seq, m.srcSystem, m.srcComponent)
+        m.seq = (m.seq + 1) % 256
+        return bytes(self._tx[:n])
 
 
 def warm_up() -> None:
