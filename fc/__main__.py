@@ -6,11 +6,8 @@ import math
 import sys
 from pathlib import Path
 
-from fc import executor
-from fc.autopilot import Autopilot, Options, parse_endpoint
-from fc.control import kernel
+from fc.autopilot import Autopilot, Options, parse_endpoint, warm_up
 from fc.param_store import ParamStore
-from quadlib import wire
 from quadlib.config import ConfigError
 from quadlib.lifecycle import on_stop, pin_to_cpu
 from quadlib.mission import Home
@@ -56,9 +53,7 @@ def main(argv=None) -> int:
     opt = Options(instance=args.instance, system_id=args.sysid, outs=outs, home=Home(lat, lon, alt),
                   log_dir=Path(args.log_dir), gcs_default=not args.no_default_gcs, control_hz=args.control_hz,
                   spin_s=SPIN_S if args.cpu is None else 0.0)
-    kernel.warm_up()  # before binding: a peer that reaches us never waits on the compiler
-    wire.warm_up()
-    executor.warm_up()
+    warm_up()  # before binding: a peer that reaches us never waits on the compiler
     ap = Autopilot(model, store, opt)
 
     on_stop(lambda: setattr(ap, "running", False), args.exit_with_parent)

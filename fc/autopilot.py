@@ -22,7 +22,8 @@ from pathlib import Path
 
 from pymavlink.dialects.v20 import common as mav
 
-from fc.control import ControlModel
+from fc import executor
+from fc.control import ControlModel, kernel
 from fc.executor import hold_plan, land_plan, mission_plan, takeoff_plan
 from fc.flight import Flight, Outcome
 from fc.mission_server import MissionServer
@@ -53,6 +54,14 @@ class Options:
     gcs_default: bool = True                       # send to 127.0.0.1:14550+10I
     control_hz: float = 250.0                      # must match the simulator's
     spin_s: float = SPIN_S                         # 0 when pinned to the simulator's CPU (quadlib.spin)
+
+
+def warm_up() -> None:
+    """Compile (or load from numba's cache) what the loop runs compiled — the control step,
+    the path spline, the lockstep frames — so a flight never waits on the compiler."""
+    kernel.warm_up()
+    executor.warm_up()
+    wire.warm_up()
 
 
 def parse_endpoint(url: str) -> tuple[str, int]:

@@ -8,12 +8,8 @@ import pytest
 
 @pytest.fixture(scope="session", autouse=True)
 def compiled_kernels():
-    from fc import executor
-    from fc.control import kernel as fc_kernel
-    from quadlib import wire
-    from sitl import kernel as sim_kernel
+    from fc import autopilot
+    from sitl import kernel
 
-    sim_kernel.warm_up()
-    fc_kernel.warm_up()
-    wire.warm_up()
-    executor.warm_up()
+    kernel.warm_up()
+    autopilot.warm_up()
