@@ -13,7 +13,7 @@ from quadlib.lifecycle import on_stop, pin_to_cpu
 from quadlib.mission import Home
 from quadlib.params import CONTROLLERS
 from quadlib.simlink import gcs_port, sim_port
-from quadlib.spin import SPIN_S
+from quadlib.spin import spin_for
 from quadlib.vehicle import DEFAULT_VEHICLE, load_vehicle
 
 
@@ -52,7 +52,7 @@ def main(argv=None) -> int:
         return 2
     opt = Options(instance=args.instance, system_id=args.sysid, outs=outs, home=Home(lat, lon, alt),
                   log_dir=Path(args.log_dir), gcs_default=not args.no_default_gcs, control_hz=args.control_hz,
-                  spin_s=SPIN_S if args.cpu is None else 0.0)
+                  spin_s=spin_for(args.cpu))
     warm_up()  # before binding: a peer that reaches us never waits on the compiler
     ap = Autopilot(model, store, opt)
 

@@ -26,6 +26,12 @@ import time
 SPIN_S = float(os.environ.get("QUADTUNE_SPIN_S", "0.0005"))
 
 
+def spin_for(cpu: int | None) -> float:
+    """How long to spin before blocking: SPIN_S, or 0 (wait inside recvfrom) for a process
+    pinned to ``cpu`` beside its peer."""
+    return SPIN_S if cpu is None else 0.0
+
+
 def recv_spinning(sock: socket.socket, spin_s: float = SPIN_S):
     """(data, addr) if a datagram arrives within ``spin_s``, else None. ``sock`` must be
     non-blocking (with a timeout set, CPython would wait despite MSG_DONTWAIT)."""

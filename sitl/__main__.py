@@ -11,7 +11,7 @@ from quadlib.lifecycle import on_stop, pin_to_cpu
 from quadlib.simlink import sim_port
 from quadlib.vehicle import DEFAULT_VEHICLE, load_vehicle
 from quadlib import frames
-from quadlib.spin import SPIN_S
+from quadlib.spin import spin_for
 from sitl.server import LockstepServer, ServerOptions
 from sitl import kernel
 from sitl.world import SimVehicle
@@ -80,7 +80,7 @@ def main(argv=None) -> int:
     server = LockstepServer(vehicle, sock, ServerOptions(control_hz=args.control_hz, speedup=args.speedup,
                                                          resend_s=args.resend_ms / 1000.0, loss=args.loss,
                                                          loss_seed=args.loss_seed,
-                                                         spin_s=SPIN_S if args.cpu is None else 0.0))
+                                                         spin_s=spin_for(args.cpu)))
 
     on_stop(lambda: setattr(server, "running", False), args.exit_with_parent)
     print(f"sitl: instance {args.instance} on udp 127.0.0.1:{port}, physics {args.physics_hz:g} Hz, "

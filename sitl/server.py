@@ -77,16 +77,26 @@ class LockstepServer:
         except OSError as exc:
             self.warn("send", f"cannot send to {self.peer}: {exc.strerror}")
 
-    def _send_state(self) -> None:
+    def _send_state(self, encoded: bytes | None = None) -> None:
+        """The current state to the peer, the same bytes until time moves: ``encoded`` when
+        the compiled period wrote it, else sampled and encoded here."""
         if self._last_state is None:
-            s = telemetry.sample(self.vehicle, self.t_us, self.noise)
-            self._last_state = simlink.encode_sample(self.mav, s)
-            if s.crashed and not self._crash_reported:
-                self._crash_reported = True
-                speed = getattr(self.vehicle, "impact_speed_m_s", float("nan"))
-                self._statustext(2, f"SIM: crash at t={self.t_us / 1e6:.3f}s, impact {speed:.1f} m/s")
+            if encoded is not None:
+                self._last_state = encoded
+            else:
+                s = telemetry.sample(self.vehicle, self.t_us, self.noise)
+                self._last_state = simlink.encode_sample(self.mav, s)
+                if s.crashed and not self._crash_reported:
+                    self._crash_reported = True
+                    speed = getattr(self.vehicle, "impact_speed_m_s", float("nan"))
+                    self._statustext(2, f"SIM: crash at t={self.t_us / 1e6:.3f}s, impact {speed:.1f} m/s")
             self._pace()
         self._send(self._last_state)
+
+    def _next_period(self) -> None:
+        self.t_us += self.period_us
+        self._last_state = None
+        self.counts["steps"] += 1
 
     def _pace(self) -> None:
         if self.opt.speedup <= 0:
@@ -161,12 +171,9 @@ class LockstepServer:
         if code != kernel.STEPPED:
             return False
         self.peer = addr
-        self.t_us += self.period_us
-        self.counts["steps"] += 1
-        self.mav.seq = (self.mav.seq + 2) % 256
-        self._last_state = bytes(self._tx[:size])
-        self._pace()
-        self._send(self._last_state)
+        self._next_period()
+        self.mav.seq = (self.mav.seq + 2) % 256     # the two frames it wrote
+        self._send_state(bytes(self._tx[:size]))
         return True
 
     def _on_controls(self, time_usec: int, controls) -> None:
@@ -185,9 +192,7 @@ class LockstepServer:
                 self.warn("clamped", f"rotor command {c!r} outside [0, 1] clamped")
         if self.vehicle.contact is not Contact.CRASHED:
             self.vehicle.advance(telemetry.rotor_command(self.vehicle, controls), self.period_us * 1e-6)
-        self.t_us += self.period_us
-        self._last_state = None
-        self.counts["steps"] += 1
+        self._next_period()
         self._send_state()
 
     def _on_command(self, msg) -> None:
