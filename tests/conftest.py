@@ -13,3 +13,11 @@ def compiled_kernels():
 
     kernel.warm_up()
     autopilot.warm_up()
+
+
+@pytest.fixture
+def instance():
+    """A free simulator/FC instance claimed for this test (never a fixed number)."""
+    from tests.pairs import claimed
+    with claimed() as i:
+        yield i

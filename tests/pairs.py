@@ -8,6 +8,7 @@ import subprocess
 import sys
 
 from gcs.link import Link
+from gcs.processes import claim_instance
 from quadlib import mission as M
 
 ENV = {**os.environ, "PYTHONUNBUFFERED": "1"}
@@ -26,6 +27,21 @@ def stop(proc: subprocess.Popen) -> str:
     except subprocess.TimeoutExpired:
         proc.kill()
         return proc.communicate()[1]
+
+
+# Tests claim their instances from here up, as gcs does (a lock per instance on this host), so
+# the suite passes beside a running campaign (100+), a bench (300+) or a user's `gcs launch` (0).
+FIRST_TEST_INSTANCE = 500
+
+
+@contextlib.contextmanager
+def claimed():
+    """A free instance, held for the test as ``gcs`` holds one (quadlib ports, lock file)."""
+    instance, fd = claim_instance(FIRST_TEST_INSTANCE)
+    try:
+        yield instance
+    finally:
+        os.close(fd)
 
 
 @contextlib.contextmanager

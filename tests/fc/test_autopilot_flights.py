@@ -36,8 +36,8 @@ def fly(link, items, timeout_s=120):
     return rep, data, meta
 
 
-def test_figure8_mission_lands_disarms_and_repeats_bit_for_bit(tmp_path):
-    with pair(62, tmp_path) as (link, _, _):
+def test_figure8_mission_lands_disarms_and_repeats_bit_for_bit(tmp_path, instance):
+    with pair(instance, tmp_path) as (link, _, _):
         rep, data, meta = fly(link, figure8_items())
         assert rep.outcome_text == "landed at the end of the mission" and meta["outcome"] == "COMPLETED"
         hb = link.wait(lambda m: m.get_type() == "HEARTBEAT" and m.get_srcComponent() == 1, 3)
@@ -54,16 +54,16 @@ def test_figure8_mission_lands_disarms_and_repeats_bit_for_bit(tmp_path):
 
 
 @pytest.mark.parametrize("pin", [(), ("--cpu", "0")], ids=["spinning", "pinned-blocking"])
-def test_five_percent_loss_on_the_simulator_link_changes_no_bit(tmp_path, pin):
-    with pair(63, tmp_path, sim_args=("--loss", "0.05", "--loss-seed", "9", "--resend-ms", "3", *pin),
+def test_five_percent_loss_on_the_simulator_link_changes_no_bit(tmp_path, instance, pin):
+    with pair(instance, tmp_path, sim_args=("--loss", "0.05", "--loss-seed", "9", "--resend-ms", "3", *pin),
               fc_args=pin) as (link, sim, _):
         _, data, _ = fly(link, hop_items())
     assert np.array_equal(data, in_process(hop_items()))
 
 
-def test_simulator_link_lost_cuts_motors_and_disarms(tmp_path):
+def test_simulator_link_lost_cuts_motors_and_disarms(tmp_path, instance):
     # paced to real time, so the simulator dies mid-flight however fast the lockstep loop is
-    with pair(64, tmp_path, fc_args=(), sim_args=("--speedup", "1")) as (link, sim, _):
+    with pair(instance, tmp_path, fc_args=(), sim_args=("--speedup", "1")) as (link, sim, _):
         link.set_param("FS_SIM_TIMEOUT", 0.5)
         assert link.upload(figure8_items()) == M.ACCEPTED
         link.require(mav.MAV_CMD_COMPONENT_ARM_DISARM, 1, what="arming")
@@ -78,10 +78,10 @@ def test_simulator_link_lost_cuts_motors_and_disarms(tmp_path):
         assert link.command(mav.MAV_CMD_COMPONENT_ARM_DISARM, 1) == mav.MAV_RESULT_DENIED
 
 
-def test_crash_reported_by_the_simulator_disarms_and_flags_the_flight(tmp_path):
+def test_crash_reported_by_the_simulator_disarms_and_flags_the_flight(tmp_path, instance):
     fragile = tmp_path / "fragile.yaml"  # a landing at MIS_LAND_SPD = 0.4 m/s breaks it
     fragile.write_text(DEFAULT_VEHICLE.read_text().replace("crash_speed_m_s: 2.0", "crash_speed_m_s: 0.1"))
-    with pair(65, tmp_path, sim_args=("--vehicle", str(fragile))) as (link, _, _):
+    with pair(instance, tmp_path, sim_args=("--vehicle", str(fragile))) as (link, _, _):
         rep, data, meta = fly(link, hop_items())
         assert meta["outcome"] == "CRASHED" and rep.values["CRASHED"] == 1 and rep.values["COMPLETED"] == 0
         assert math.isfinite(rep.values["IAE"]) and rep.values["IAE"] > 0
@@ -91,8 +91,8 @@ def test_crash_reported_by_the_simulator_disarms_and_flags_the_flight(tmp_path):
         assert link.command(mav.MAV_CMD_COMPONENT_ARM_DISARM, 1) == mav.MAV_RESULT_ACCEPTED
 
 
-def test_divergence_aborts_the_flight_with_finite_indices(tmp_path):
-    with pair(66, tmp_path, fc_args=("--controller", "pid")) as (link, _, _):
+def test_divergence_aborts_the_flight_with_finite_indices(tmp_path, instance):
+    with pair(instance, tmp_path, fc_args=("--controller", "pid")) as (link, _, _):
         link.set_param("PID_PITCH_P", 100.0)   # no damping, far too stiff: unstable
         link.set_param("PID_PITCH_D", 0.0)
         rep, data, meta = fly(link, hop_items())
@@ -101,10 +101,10 @@ def test_divergence_aborts_the_flight_with_finite_indices(tmp_path):
     assert np.array_equal(data, in_process(hop_items(), "pid", PID_PITCH_P=100.0, PID_PITCH_D=0.0))
 
 
-def test_ground_station_lost_mid_mission_lets_the_mission_continue(tmp_path):
+def test_ground_station_lost_mid_mission_lets_the_mission_continue(tmp_path, instance):
     # paced to 5x real time (about 6 s of wall time in flight), so the 0.5 s GCS timeout
     # expires mid-mission however fast the lockstep loop is
-    with pair(67, tmp_path, sim_args=("--speedup", "5")) as (link, _, _):
+    with pair(instance, tmp_path, sim_args=("--speedup", "5")) as (link, _, _):
         link.set_param("FS_GCS_TIMEOUT", 0.5)
         assert link.upload(figure8_items()) == M.ACCEPTED
         link.require(mav.MAV_CMD_COMPONENT_ARM_DISARM, 1, what="arming")
@@ -115,8 +115,8 @@ def test_ground_station_lost_mid_mission_lets_the_mission_continue(tmp_path):
         assert rep.outcome_text == "landed at the end of the mission"
 
 
-def test_ctrl_type_switches_the_law_for_the_next_flight_without_a_restart(tmp_path):
-    with pair(70, tmp_path) as (link, _, _):
+def test_ctrl_type_switches_the_law_for_the_next_flight_without_a_restart(tmp_path, instance):
+    with pair(instance, tmp_path) as (link, _, _):
         _, _, meta = fly(link, hop_items())
         assert meta["controller"] == "smc"
         link.set_param("CTRL_TYPE", 1)

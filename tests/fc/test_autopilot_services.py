@@ -12,12 +12,12 @@ from fc.control import load_gains
 from quadlib import mission as M
 from quadlib.params import PARAMS
 from quadlib.simlink import f32
-from tests.pairs import figure8_items, hop_items, pair
+from tests.pairs import claimed, figure8_items, hop_items, pair
 
 
 @pytest.fixture(scope="module")
 def fcpair(tmp_path_factory):
-    with pair(61, tmp_path_factory.mktemp("logs")) as p:
+    with claimed() as instance, pair(instance, tmp_path_factory.mktemp("logs")) as p:
         yield p[0]
 
 

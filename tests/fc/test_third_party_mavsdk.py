@@ -12,13 +12,10 @@ from mavsdk.plugins.telemetry import Telemetry
 
 from tests.pairs import hop_items, pair
 
-INSTANCE = 68
-
-
-def test_mavsdk_flies_a_mission_to_landing(tmp_path):
-    with pair(INSTANCE, tmp_path, connect=False):
+def test_mavsdk_flies_a_mission_to_landing(tmp_path, instance):
+    with pair(instance, tmp_path, connect=False):
         sdk = Mavsdk(Configuration.create_with_component_type(ComponentType.GROUND_STATION))
-        sdk.add_any_connection(f"udpin://0.0.0.0:{14550 + 10 * INSTANCE}")
+        sdk.add_any_connection(f"udpin://0.0.0.0:{14550 + 10 * instance}")
         system = sdk.first_autopilot(20.0)
         assert system is not None
         mission, action, telemetry = MissionRaw(system), Action(system), Telemetry(system)

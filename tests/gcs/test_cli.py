@@ -63,8 +63,8 @@ def test_bad_inputs_get_one_line_and_status_2(args, words):
     assert r.returncode == 2 and r.stderr.count("\n") == 1 and words in r.stderr and r.stdout == ""
 
 
-def test_upload_reports_the_mission_ack(tmp_path):
-    with pair(69, tmp_path, connect=False):
+def test_upload_reports_the_mission_ack(tmp_path, instance):
+    with pair(instance, tmp_path, connect=False):
         r = gcs("upload", "missions/figure8.yaml", "--connect", "udpin:127.0.0.1:15240", timeout=60)
     assert r.returncode == 0, r.stderr
     assert "MAV_MISSION_ACCEPTED (67 items)" in r.stdout

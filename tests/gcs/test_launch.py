@@ -11,8 +11,7 @@ from gcs.link import Link
 from gcs.processes import _free, ports
 
 
-def test_launch_serves_a_ground_station_and_ctrl_c_stops_everything():
-    instance = 71
+def test_launch_serves_a_ground_station_and_ctrl_c_stops_everything(instance):
     proc = subprocess.Popen([sys.executable, "-m", "gcs", "launch", "--instance", str(instance), "--speedup", "0"],
                             stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True)
     first = proc.stdout.readline()
@@ -25,5 +24,6 @@ def test_launch_serves_a_ground_station_and_ctrl_c_stops_everything():
     assert proc.returncode == 0
     time.sleep(0.2)
     assert all(_free(p) for p in ports(instance))
-    out = subprocess.run(["ps", "-eo", "args"], capture_output=True, text=True).stdout
-    assert f"--instance {instance}" not in out
+    rows = subprocess.run(["ps", "-eo", "args"], capture_output=True, text=True).stdout.splitlines()
+    left = [r for r in rows if f" --instance {instance} " in f" {r} " and (" sitl " in f" {r} " or " fc " in f" {r} ")]
+    assert left == []

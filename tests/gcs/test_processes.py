@@ -14,11 +14,12 @@ from gcs import fly as flying
 from gcs.link import Link
 from gcs.missionfile import load
 from gcs.processes import Pair, claim_instance, cpu_for
+from tests.pairs import FIRST_TEST_INSTANCE
 
 
 def fly_pair(path, tmp_path, cpu):
     mission = load(path)
-    instance, claim = claim_instance(400)
+    instance, claim = claim_instance(FIRST_TEST_INSTANCE)
     try:
         with Pair(instance, "smc", mission.start_ned, 0.0, tmp_path / "logs", cpu=cpu) as pair:
             pinned = [os.sched_getaffinity(p.pid) for p in pair.procs]
@@ -48,8 +49,8 @@ def test_consecutive_instances_take_the_cpus_in_turn(monkeypatch):
 
 
 @pytest.mark.parametrize("module", ["sitl", "fc"])
-def test_a_cpu_this_machine_lacks_is_refused_in_one_line(module):
-    r = subprocess.run([sys.executable, "-m", module, "--instance", "77", "--cpu", "4096"], capture_output=True,
+def test_a_cpu_this_machine_lacks_is_refused_in_one_line(module, instance):
+    r = subprocess.run([sys.executable, "-m", module, "--instance", str(instance), "--cpu", "4096"], capture_output=True,
                        text=True, timeout=120)
     assert r.returncode == 2 and "--cpu 4096 is not one of this machine's CPUs" in r.stderr
     assert r.stderr.count("\n") == 1

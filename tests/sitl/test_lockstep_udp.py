@@ -59,9 +59,9 @@ def fly(instance, steps, loss=0.0):
         peer.close()
 
 
-def test_lockstep_matches_in_process_world_bit_for_bit(sim):
-    sim(41)
-    got = fly(41, 200)
+def test_lockstep_matches_in_process_world_bit_for_bit(sim, instance):
+    sim(instance)
+    got = fly(instance, 200)
     want = in_process(200)
     assert [s.time_usec for s in got] == [k * 4000 for k in range(201)]
     assert got == want
@@ -69,26 +69,26 @@ def test_lockstep_matches_in_process_world_bit_for_bit(sim):
 
 
 @pytest.mark.parametrize("pin", [(), ("--cpu", "0")], ids=["spinning", "blocking-in-recv"])
-def test_five_percent_loss_both_ways_gives_identical_trajectory(sim, pin):
-    proc = sim(42, "--loss", "0.05", "--loss-seed", "3", "--resend-ms", "3", *pin)
-    got = fly(42, 200, loss=0.05)
+def test_five_percent_loss_both_ways_gives_identical_trajectory(sim, instance, pin):
+    proc = sim(instance, "--loss", "0.05", "--loss-seed", "3", "--resend-ms", "3", *pin)
+    got = fly(instance, 200, loss=0.05)
     assert got == in_process(200)
     err = stop(proc)
     assert "dropped_in" in err and "dropped_out" in err and "resent" in err
 
 
-def test_speedup_one_paces_to_wall_clock_without_changing_bits(sim):
-    sim(43, "--speedup", "1")
+def test_speedup_one_paces_to_wall_clock_without_changing_bits(sim, instance):
+    sim(instance, "--speedup", "1")
     t0 = time.monotonic()
-    got = fly(43, 125)  # 0.5 s of simulated time
+    got = fly(instance, 125)  # 0.5 s of simulated time
     wall = time.monotonic() - t0
     assert got == in_process(125)
     assert wall >= 0.45
 
 
-def test_reset_returns_initial_state(sim):
-    sim(44)
-    peer = Peer(44)
+def test_reset_returns_initial_state(sim, instance):
+    sim(instance)
+    peer = Peer(instance)
     first = peer.connect()
     samples = peer.fly(script, 80, first=first)
     assert samples[-1] != first
@@ -100,13 +100,13 @@ def test_reset_returns_initial_state(sim):
 
 
 @pytest.mark.parametrize("pin", [(), ("--cpu", "0")], ids=["spinning", "blocking-in-recv"])
-def test_garbage_and_bad_controls_are_survived_and_reported_once(sim, pin):
-    proc = sim(45, *pin)
+def test_garbage_and_bad_controls_are_survived_and_reported_once(sim, instance, pin):
+    proc = sim(instance, *pin)
     junk = socket.socket(socket.AF_INET, socket.SOCK_DGRAM)
     for n in range(50):
-        junk.sendto(bytes([0xFD, n, 0, 0, 0]) + bytes(range(n)), ("127.0.0.1", sim_port(45)))
-        junk.sendto(b"\x00" * n, ("127.0.0.1", sim_port(45)))
-    peer = Peer(45)
+        junk.sendto(bytes([0xFD, n, 0, 0, 0]) + bytes(range(n)), ("127.0.0.1", sim_port(instance)))
+        junk.sendto(b"\x00" * n, ("127.0.0.1", sim_port(instance)))
+    peer = Peer(instance)
     nan_first = lambda k, s: (math.nan, math.inf, -3.0, 7.0) if k < 5 else script(k, s)  # noqa: E731
     samples = peer.fly(nan_first, 20)
     peer.close()
@@ -117,11 +117,11 @@ def test_garbage_and_bad_controls_are_survived_and_reported_once(sim, pin):
     assert err.count("outside [0, 1] clamped") == 1
 
 
-def test_bad_vehicle_file_is_refused_naming_the_key(tmp_path):
+def test_bad_vehicle_file_is_refused_naming_the_key(tmp_path, instance):
     bad = tmp_path / "bad.yaml"
     text = (load_vehicle.__globals__["DEFAULT_VEHICLE"]).read_text().replace("mass_kg: 0.65", "mass_kg: -1")
     bad.write_text(text)
-    proc = start_sim(46, "--vehicle", str(bad), wait=False)
+    proc = start_sim(instance, "--vehicle", str(bad), wait=False)
     _, err = proc.communicate(timeout=20)
     assert proc.returncode == 2
     assert err.strip().count("\n") == 0 and "mass_kg" in err and "negative" in err
