@@ -196,7 +196,8 @@ class TrialLog:
         self.path = path
         self.done: dict = {}
         if path.exists():
-            lines = path.read_text().splitlines()
+            text = path.read_text()
+            lines = text.splitlines()
             for n, line in enumerate(lines, start=1):
                 if not line.strip():
                     continue
@@ -205,7 +206,11 @@ class TrialLog:
                     self.done[(rec["iteration"], rec["particle"])] = rec
                 except (ValueError, KeyError):
                     if n == len(lines):
-                        break  # a trial cut off mid-write by a kill: fly it again
+                        # a trial cut off mid-write by a kill: drop its bytes (the next record
+                        # would be glued onto them) and fly it again
+                        with path.open("r+") as f:
+                            f.truncate(len(text[:text.rindex(line)].encode()))
+                        break
                     raise CampaignError(f"{path}: line {n}: not a trial record") from None
         self._f = path.open("a")
         self._lock = threading.Lock()

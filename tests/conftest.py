@@ -21,3 +21,16 @@ def instance():
     from tests.pairs import claimed
     with claimed() as i:
         yield i
+
+
+def pytest_sessionfinish(session, exitstatus):
+    """A skipped test is a guard that vanished (a missing extra, a path not found): the run
+    fails and names them, rather than reporting green with fewer tests."""
+    reporter = session.config.pluginmanager.get_plugin("terminalreporter")
+    skipped = reporter.stats.get("skipped", []) if reporter else []
+    if skipped and exitstatus == 0:
+        reporter.ensure_newline()
+        reporter.write_line(f"{len(skipped)} test(s) skipped; every test must run here:", red=True)
+        for rep in skipped:
+            reporter.write_line(f"  {rep.nodeid}: {rep.longrepr[-1] if isinstance(rep.longrepr, tuple) else rep.longrepr}")
+        session.exitstatus = 1

@@ -81,15 +81,17 @@ def test_parameter_list_is_complete_with_correct_indices(fcpair):
 
 
 def test_param_set_is_echoed_and_out_of_range_is_refused_with_the_old_value(fcpair):
-    assert fcpair.set_param("SMC_K1", 7.25) == 7.25
-    fcpair.conn.mav.param_set_send(*fcpair.target, b"SMC_K1", -3.0, mav.MAV_PARAM_TYPE_REAL32)
-    echo = fcpair.wait(lambda m: m.get_type() == "PARAM_VALUE" and m.param_id == "SMC_K1", 2)
-    assert echo.param_value == 7.25
-    assert any("outside" in t for t in fcpair.texts)
-    fcpair.conn.mav.param_request_read_send(*fcpair.target, b"", PARAMS.index(next(p for p in PARAMS if p.name == "SMC_K1")))
-    read = fcpair.wait(lambda m: m.get_type() == "PARAM_VALUE" and m.param_id == "SMC_K1", 2)
-    assert read.param_value == 7.25
-    fcpair.set_param("SMC_K1", load_gains("smc").K1)   # back to the shipped default for the tests after
+    try:
+        assert fcpair.set_param("SMC_K1", 7.25) == 7.25
+        fcpair.conn.mav.param_set_send(*fcpair.target, b"SMC_K1", -3.0, mav.MAV_PARAM_TYPE_REAL32)
+        echo = fcpair.wait(lambda m: m.get_type() == "PARAM_VALUE" and m.param_id == "SMC_K1", 2)
+        assert echo.param_value == 7.25
+        assert any("outside" in t for t in fcpair.texts)
+        fcpair.conn.mav.param_request_read_send(*fcpair.target, b"", PARAMS.index(next(p for p in PARAMS if p.name == "SMC_K1")))
+        read = fcpair.wait(lambda m: m.get_type() == "PARAM_VALUE" and m.param_id == "SMC_K1", 2)
+        assert read.param_value == 7.25
+    finally:   # back to the shipped default for the tests after, whatever failed above
+        fcpair.set_param("SMC_K1", load_gains("smc").K1)
 
 
 def test_arm_is_refused_without_a_mission(fcpair):

@@ -53,3 +53,112 @@ def test_velocity_and_acceleration_are_the_derivatives_of_position(leg):
 def test_seq_advances_through_the_waypoints_in_order(leg):
     seqs = [leg.seq(t) for t in np.linspace(0.0, leg.duration_s, 500)]
     assert seqs == sorted(seqs) and seqs[0] == 1 and seqs[-1] == len(POINTS) - 1
+
+
+# -- timing and speeds against closed forms ---------------------------------------------------
+# Takeoff: a quintic over T = Δz / MIS_TAKEOFF_SPD (at least 1 s), peak climb rate 15/8 Δz/T.
+# A straight leg of length L at speed v, peak acceleration a (raised cosine): ramps of
+# Ta = π v / (2a) at each end, so T = L / v + Ta, |acceleration| peaks at a, cruise at v.
+# Landing: the same ramp into a descent at MIS_LAND_SPD.
+
+from fc.param_store import ParamStore   # noqa: E402
+from harness.closed_loop import fly_mission   # noqa: E402
+from quadlib import flightlog   # noqa: E402
+from quadlib import mission as M   # noqa: E402
+from quadlib.vehicle import load_vehicle   # noqa: E402
+
+ENU = M.FRAME_LOCAL_ENU
+
+
+def speed_mission():
+    """Takeoff to 2 m, 10 m East at 2 m/s, hold 3 s, 5 m North at 0.5 m/s, land."""
+    return [M.Item(M.NAV_TAKEOFF, ENU, z=2.0), M.Item(M.DO_CHANGE_SPEED, M.FRAME_MISSION, param2=2.0),
+            M.Item(M.NAV_WAYPOINT, ENU, x=10.0, y=0.0, z=2.0), M.Item(M.NAV_LOITER_TIME, ENU, param1=3.0, x=10.0, z=2.0),
+            M.Item(M.DO_CHANGE_SPEED, M.FRAME_MISSION, param2=0.5), M.Item(M.NAV_WAYPOINT, ENU, x=10.0, y=5.0, z=2.0),
+            M.Item(M.NAV_LAND, ENU, x=10.0, y=5.0, z=0.0)]
+
+
+def straight_leg_s(length, speed, accel):
+    """Duration of a straight leg: T = L / v + π v / (2a), v capped at sqrt(2 a L / π)."""
+    v = min(speed, math.sqrt(2 * accel * length / math.pi))
+    return length / v + math.pi * v / (2 * accel)
+
+
+def samples(plan, t0, t1, n=4001):
+    ts = np.linspace(t0, t1, n)
+    refs = [plan.reference(t)[0] for t in ts]
+    return ts, np.array([r.pos_m for r in refs]), np.array([r.vel_m_s for r in refs]), np.array([r.acc_m_s2 for r in refs])
+
+
+def test_the_fc_defaults_are_the_readmes_speeds():
+    got = ParamStore("smc").speeds()   # float32, as MAVLink carries them
+    assert (got.takeoff_m_s, got.cruise_m_s, got.land_m_s, got.accel_m_s2) == pytest.approx((0.5, 1.0, 0.4, 1.0), rel=1e-7)
+
+
+@pytest.mark.parametrize("takeoff, accel, land", [(0.5, 1.0, 0.4), (1.0, 2.0, 0.3), (0.25, 0.7, 1.0)])
+def test_each_leg_lasts_and_moves_as_its_closed_form(takeoff, accel, land):
+    speeds = executor.Speeds(takeoff_m_s=takeoff, cruise_m_s=1.0, land_m_s=land, accel_m_s2=accel)
+    plan = executor.mission_plan(speed_mission(), M.Home(), (0.0, 0.0, 0.0), speeds)
+    kinds = [leg.kind for leg in plan.legs]
+    assert kinds == ["takeoff", "path", "hold", "path", "land"]
+    T_to = max(2.0 / takeoff, 1.0)
+    want = [T_to, straight_leg_s(10.0, 2.0, accel), 3.0, straight_leg_s(5.0, 0.5, accel), math.inf]
+    assert [leg.duration_s for leg in plan.legs] == pytest.approx(want, rel=1e-12)
+    starts = np.concatenate([[0.0], np.cumsum(want[:-1])])
+
+    ts, pos, vel, acc = samples(plan, 0.0, T_to)          # takeoff
+    assert pos[-1] == pytest.approx((0.0, 0.0, 2.0), abs=1e-12)
+    assert vel[:, 2].max() == pytest.approx(15 / 8 * 2.0 / T_to, rel=1e-6)
+    ts, pos, vel, acc = samples(plan, starts[1], starts[2])   # 10 m East at 2 m/s
+    assert np.abs(acc[:, 0]).max() == pytest.approx(accel, rel=1e-5)
+    assert np.abs(acc[:, 1:]).max() < 1e-9
+    v1 = min(2.0, math.sqrt(2 * accel * 10.0 / math.pi))
+    mid = (ts > starts[1] + math.pi * v1 / (2 * accel) + 1e-6) & (ts < starts[2] - math.pi * v1 / (2 * accel) - 1e-6)
+    assert vel[mid, 0] == pytest.approx(v1, rel=1e-12) and mid.sum() > 10
+    assert pos[-1] == pytest.approx((10.0, 0.0, 2.0), abs=1e-9)
+    ts, pos, vel, _ = samples(plan, starts[2] + 1e-9, starts[3] - 1e-9)   # the loiter holds
+    assert np.all(pos == pos[0]) and pos[0] == pytest.approx((10.0, 0.0, 2.0), abs=1e-9) and np.all(vel == 0)
+    ts, pos, vel, _ = samples(plan, starts[3], starts[4])    # 5 m North at 0.5 m/s
+    mid = (ts > starts[3] + math.pi * 0.25 / accel + 1e-6) & (ts < starts[4] - math.pi * 0.25 / accel - 1e-6)
+    assert vel[mid, 1] == pytest.approx(0.5, rel=1e-12) and mid.sum() > 10
+    Ta = math.pi * land / (2 * accel)                          # landing
+    ts, pos, vel, _ = samples(plan, starts[4] + Ta, starts[4] + Ta + 2.0, 50)
+    assert vel[:, 2] == pytest.approx(-land, rel=1e-12)
+    assert pos[:, 2] == pytest.approx(2.0 - land * Ta / 2 - land * (ts - starts[4] - Ta), rel=1e-12)
+
+
+def test_a_mission_without_do_change_speed_cruises_at_mis_cruise_spd():
+    items = [it for it in speed_mission() if it.command != M.DO_CHANGE_SPEED]
+    plan = executor.mission_plan(items, M.Home(), (0.0, 0.0, 0.0), executor.Speeds(cruise_m_s=1.5, accel_m_s2=1.0))
+    assert plan.legs[1].duration_s == pytest.approx(10.0 / 1.5 + math.pi * 1.5 / 2, rel=1e-12)
+    assert plan.legs[3].duration_s == pytest.approx(5.0 / 1.5 + math.pi * 1.5 / 2, rel=1e-12)
+
+
+def test_a_leg_too_short_for_its_speed_peaks_at_the_speed_its_length_allows():
+    # L < π v² / (2a): v = sqrt(2 a L / π), T = 2 Ta with Ta = π v / (2a)
+    leg = executor._path([(0.0, 0.0, 1.0), (0.5, 0.0, 1.0)], [0, 1], 3.0, 1.0)
+    v = math.sqrt(2 * 1.0 * 0.5 / math.pi)
+    assert leg.duration_s == pytest.approx(2 * math.pi * v / 2, rel=1e-12)
+    assert leg.fn(leg.duration_s / 2)[1][0] == pytest.approx(v, rel=1e-12)
+
+
+def test_the_mission_parameters_reach_the_reference_a_flight_logs():
+    # GIVEN MIS_* set as a ground station would WHEN the mission is flown in-process (the FC's
+    # own Flight) THEN the logged reference moves at those speeds
+    store = ParamStore("smc")
+    for name, value in (("MIS_TAKEOFF_SPD", 1.0), ("MIS_ACCEL", 2.0), ("MIS_LAND_SPD", 0.5), ("MIS_CRUISE_SPD", 1.5)):
+        assert store.set(name, value) is None
+    items = [it for it in speed_mission() if it.command != M.DO_CHANGE_SPEED]
+    vehicle = load_vehicle()
+    data = np.array(fly_mission(vehicle, vehicle, store, items, M.Home(), start_position_m=(0.0, 0.0, 0.0)).rows)
+    C = flightlog.COL
+    t, zd, vxd, vyd, vzd, axd = (data[:, C[k]] for k in ("t_s", "zd_m", "vxd_m_s", "vyd_m_s", "vzd_m_s", "axd_m_s2"))
+    assert t[np.argmax(zd >= 2.0)] == pytest.approx(2.0, abs=0.004)            # Δz / MIS_TAKEOFF_SPD
+    assert vxd.max() == pytest.approx(1.5, rel=1e-12) and vyd.max() == pytest.approx(1.5, rel=1e-12)
+    assert np.abs(axd).max() == pytest.approx(2.0, rel=1e-3)
+    T_path = straight_leg_s(10.0, 1.5, 2.0)
+    period = 0.004
+    assert 2.0 < t[np.argmax(vxd > 0)] <= 2.0 + period + 1e-9             # the path starts at 2 s
+    assert 2.0 + T_path + 3.0 < t[np.argmax(vyd > 0)] <= 2.0 + T_path + 3.0 + period + 1e-9   # after the hold
+    assert vzd.min() == pytest.approx(-0.5, rel=1e-12)
+    assert data[-1, C["seq"]] == len(items) - 1

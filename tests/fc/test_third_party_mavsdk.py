@@ -3,6 +3,7 @@ stack in C++) drives it THEN it uploads, downloads, arms, starts and watches the
 with no special settings."""
 from __future__ import annotations
 
+import threading
 import time
 
 from mavsdk import ComponentType, Configuration, Mavsdk
@@ -56,12 +57,18 @@ def fly_with(mission, action, telemetry):
     assert [(i.command, i.x, i.y, i.z) for i in back] == [(i.command, i.x, i.y, i.z) for i in items]
     arm_when_ready(action)
     assert wait_until(telemetry.armed, 3)
+    # MAVSDK's own subscriptions, not a polling window: the FC sends EXTENDED_SYS_STATE on
+    # every landed-state change, so even a flight of a tenth of a second of wall time is seen
+    in_air, armed = [], []
+    landed = threading.Event()
+
+    def on_in_air(value, _):
+        in_air.append(bool(value))
+        if True in in_air and not value:
+            landed.set()
+    telemetry.subscribe_in_air(on_in_air)
+    telemetry.subscribe_armed(lambda value, _: armed.append(bool(value)))
     assert mission.start_mission() == MissionRawResult.SUCCESS
-    seen_in_air = False
-    end = time.monotonic() + 60
-    while time.monotonic() < end:
-        seen_in_air |= bool(telemetry.in_air())
-        if seen_in_air and not telemetry.armed():
-            break
-        time.sleep(0.05)
-    assert seen_in_air and not telemetry.armed() and not telemetry.in_air()
+    assert landed.wait(60), f"MAVSDK saw in_air {in_air}"
+    assert wait_until(lambda: not telemetry.armed(), 10)    # auto-disarm after touchdown
+    assert armed[-1] is False and not telemetry.in_air()

@@ -40,15 +40,20 @@ def test_killed_campaign_resumes_to_the_same_result_without_reflying(mission, re
     assert kids
     proc.send_signal(signal.SIGKILL)
     proc.wait()
-    done_before = len(log.read_text().splitlines())
-    assert 4 <= done_before < 9
     end = time.monotonic() + 10
     while time.monotonic() < end and [k for k in kids if alive(k)]:
         time.sleep(0.1)
     assert not [k for k in kids if alive(k)], "orphaned sitl/fc processes"
+    # However far the kill got (a fast machine may finish more), resume from one known point:
+    # 4 finished trials and a fifth cut off mid-write, as kill -9 during the write leaves it
+    lines = log.read_text().splitlines(keepends=True)
+    assert len(lines) >= 4
+    log.write_text("".join(lines[:4]) + lines[3][: len(lines[3]) // 2])
     stdout, _ = tune(mission, out, "--workers", "2", "--resume")
     assert result(out) == result(reference) and trials(out) == trials(reference)
-    assert f"({9 - done_before} missions flown now)" in stdout
+    assert "(5 missions flown now)" in stdout
+    stdout, _ = tune(mission, out, "--workers", "2", "--resume")   # and again: nothing left to fly
+    assert "(0 missions flown now)" in stdout and result(out) == result(reference)
 
 
 def test_a_flight_controller_killed_mid_campaign_is_restarted_and_its_trial_reflown(mission, reference, tmp_path):

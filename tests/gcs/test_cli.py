@@ -6,16 +6,19 @@ import json
 import subprocess
 import sys
 
+import matplotlib.image
 import pytest
 
 from fc.control import load_gains
 from quadlib import flightlog
-from quadlib.simlink import f32
+from quadlib.simlink import f32, gcs_port
 from tests.pairs import pair
+from tests.paths import ROOT
 
 
 def gcs(*args, timeout=300):
-    return subprocess.run([sys.executable, "-m", "gcs", *args], capture_output=True, text=True, timeout=timeout)
+    """``python -m gcs ARGS`` run from the checkout, as the README's user runs it."""
+    return subprocess.run([sys.executable, "-m", "gcs", *args], capture_output=True, text=True, timeout=timeout, cwd=ROOT)
 
 
 @pytest.fixture(scope="module")
@@ -40,14 +43,14 @@ def test_fly_writes_summary_matching_a_recomputation_from_the_log(flown):
         assert s[k] == pytest.approx(sum(s["per_axis"][a][k] for a in "xyz"), abs=1e-9)
     assert set(s["gains"]) >= {f"BS_A{i}" for i in range(1, 9)} and s["gains"]["BS_A1"] == f32(load_gains("backstepping").alpha1)
     assert 27 < s["flight_time_s"] < 33
-    for png in ("path3d.png", "errors.png", "indices.png"):
-        assert (out / png).stat().st_size > 10_000
+    for png, inches in (("path3d.png", (7, 5.5)), ("errors.png", (8, 7)), ("indices.png", (9, 6))):
+        assert matplotlib.image.imread(out / png).shape[:2] == (round(inches[1] * 110), round(inches[0] * 110))
     assert "total" in r.stdout and "IAE" in r.stdout
 
 
 def test_fly_with_a_gains_file_flies_those_gains(tmp_path):
     gains = tmp_path / "g.yaml"
-    gains.write_text(open("tests/fc/gains/pid.yaml").read().replace("P_z: 5.9", "P_z: 4.5"))
+    gains.write_text(open(ROOT / "tests" / "fc" / "gains" / "pid.yaml").read().replace("P_z: 5.9", "P_z: 4.5"))
     out = tmp_path / "run"
     r = gcs("fly", "missions/figure8.yaml", "--controller", "pid", "--gains", str(gains), "--out", str(out))
     assert r.returncode == 0, r.stderr
@@ -65,7 +68,7 @@ def test_bad_inputs_get_one_line_and_status_2(args, words):
 
 def test_upload_reports_the_mission_ack(tmp_path, instance):
     with pair(instance, tmp_path, connect=False):
-        r = gcs("upload", "missions/figure8.yaml", "--connect", "udpin:127.0.0.1:15240", timeout=60)
+        r = gcs("upload", "missions/figure8.yaml", "--connect", f"udpin:127.0.0.1:{gcs_port(instance)}", timeout=60)
     assert r.returncode == 0, r.stderr
     assert "MAV_MISSION_ACCEPTED (67 items)" in r.stdout
 
@@ -86,7 +89,6 @@ def test_report_tables_the_four_indices_and_overlays_the_figures(flown, tmp_path
     (["--seeds", "0,one"], "--seeds: expected comma-separated integers"),
 ])
 def test_reproduce_refuses_bad_arguments_in_one_line(args, words, tmp_path):
-    r = subprocess.run([sys.executable, "-m", "gcs", "reproduce", "--out", str(tmp_path / "r"), *args],
-                       capture_output=True, text=True, timeout=60)
+    r = gcs("reproduce", "--out", str(tmp_path / "r"), *args, timeout=60)
     assert r.returncode == 2 and words in r.stderr and r.stderr.count("\n") == 1
     assert not (tmp_path / "r").exists()

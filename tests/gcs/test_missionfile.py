@@ -11,8 +11,9 @@ import pytest
 from gcs import missionfile
 from quadlib import mission as M
 from quadlib.config import ConfigError
+from tests.paths import FIGURE8
 
-FIG8 = "missions/figure8.yaml"
+FIG8 = FIGURE8
 
 
 def test_figure8_compiles_to_takeoff_speed_dense_waypoints_and_land():

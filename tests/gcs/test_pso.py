@@ -1,6 +1,8 @@
 """The PSO core against known optima and against pyswarms' GlobalBestPSO."""
 from __future__ import annotations
 
+import math
+
 import numpy as np
 import pytest
 
@@ -67,3 +69,77 @@ def test_matches_pyswarms_global_best_with_the_same_constants_and_budget(f, lo, 
         theirs.append(cost)
     a, b = np.median(ours), np.median(theirs)
     assert a <= 3 * b + 1e-9 and b <= 3 * a + 1e-9
+
+
+def hand_swarm(lo, hi, n, fitness_of, iterations, seed, lam=0.6, r1=1.8, r2=1.8, fraction=0.2):
+    """Eq 43–44 and the README's two rules, written out from the docstring with a generator of
+    our own: x, v uniform in the bounds and in ±fraction·range; per iteration r1, r2 drawn
+    per particle and dimension; |v| clamped to fraction·range; a particle leaving the bounds
+    is put on the bound and that velocity component set to 0. Returns the x of each
+    iteration, and how often the clamp and the bound rule acted."""
+    rng = np.random.Generator(np.random.PCG64(seed))
+    lo, hi = np.asarray(lo, float), np.asarray(hi, float)
+    vmax = fraction * (hi - lo)
+    x = lo + rng.random((n, lo.size)) * (hi - lo)
+    v = -vmax + rng.random((n, lo.size)) * 2 * vmax
+    p, pf, g, gf = x.copy(), np.full(n, np.inf), None, np.inf
+    xs, clamped, stopped = [x.copy()], 0, 0
+    for _ in range(iterations):
+        f = fitness_of(x)
+        for i in range(n):
+            if f[i] < pf[i]:
+                p[i], pf[i] = x[i], f[i]
+        best = int(np.argmin(pf))
+        if pf[best] < gf:
+            g, gf = p[best].copy(), pf[best]
+        a, b = rng.random(x.shape), rng.random(x.shape)
+        v_new = lam * v + r1 * a * (p - x) + r2 * b * (g - x)
+        for i in range(n):
+            for j in range(lo.size):
+                if abs(v_new[i, j]) > vmax[j]:
+                    v_new[i, j] = math.copysign(vmax[j], v_new[i, j])
+                    clamped += 1
+                nxt = x[i, j] + v_new[i, j]
+                if nxt < lo[j] or nxt > hi[j]:
+                    nxt = lo[j] if nxt < lo[j] else hi[j]
+                    v_new[i, j] = 0.0
+                    stopped += 1
+                x[i, j] = nxt
+        v = v_new
+        xs.append(x.copy())
+    return xs, clamped, stopped
+
+
+def test_eq_43_44_with_the_velocity_clamp_and_the_bound_rule_step_by_step():
+    lo, hi = [-1.0, 0.0, 10.0], [1.0, 5.0, 12.0]
+    fitness = lambda x: np.sum((x - [0.9, 4.9, 10.1]) ** 2, axis=1)   # noqa: E731 — optimum near the bounds
+    xs, clamped, stopped = hand_swarm(lo, hi, 6, fitness, 4, seed=11)
+    assert clamped > 0 and stopped > 0      # both rules act in this case, or it proves nothing
+    pso = PSO(lo, hi, PSOConfig(particles=6, iterations=4, seed=11))
+    s = pso.start()
+    assert np.array_equal(s.x, xs[0])
+    for k in range(4):
+        pso.tell(s, fitness(s.x))
+        assert s.x == pytest.approx(xs[k + 1], abs=1e-15, rel=1e-15)
+        assert np.all(np.abs(s.v) <= 0.2 * (np.array(hi) - np.array(lo)) + 1e-15)
+        on_bound = (s.x == lo) | (s.x == hi)
+        assert np.all(s.v[on_bound] == 0.0)
+
+
+def test_one_step_from_a_chosen_swarm_by_hand():
+    # GIVEN one particle at x = (5, 9.5) moving at v = (1, 2), its best and the global best at (2, 9.9)
+    pso = PSO([0.0, 0.0], [10.0, 10.0], PSOConfig(particles=1, iterations=1, seed=3))
+    s = pso.start()
+    s.x, s.v = np.array([[5.0, 9.5]]), np.array([[1.0, 2.0]])
+    s.p, s.p_fit, s.g, s.g_fit = np.array([[2.0, 9.9]]), np.array([0.5]), np.array([2.0, 9.9]), 0.5
+    rng = np.random.Generator(np.random.PCG64(3))
+    rng.random((1, 2)), rng.random((1, 2))        # start()'s draws: x, then v
+    r1, r2 = rng.random(2), rng.random(2)
+    # WHEN it is told a worse fitness (p and g stay)
+    pso.tell(s, [3.0])
+    # THEN v0 = 0.6·1 + 1.8 r1 (−3) + 1.8 r2 (−3) within ±2, x0 = 5 + v0; and along y,
+    # v1 = 1.2 + 0.72 (r1 + r2) ≥ 1.2 takes x1 past 10: it stops on the bound with v1 = 0
+    v0 = min(max(0.6 - 5.4 * r1[0] - 5.4 * r2[0], -2.0), 2.0)
+    assert s.v[0, 0] == pytest.approx(v0, rel=1e-15) and s.x[0, 0] == pytest.approx(5.0 + v0, rel=1e-15)
+    assert s.x[0, 1] == 10.0 and s.v[0, 1] == 0.0
+    assert s.p_fit[0] == 0.5 and s.g_fit == 0.5 and s.history == [0.5]

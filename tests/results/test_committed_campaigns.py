@@ -5,7 +5,6 @@ single bit shows up here and means the results must be re-flown."""
 from __future__ import annotations
 
 import json
-from pathlib import Path
 
 import pytest
 
@@ -15,11 +14,17 @@ from harness.closed_loop import fly_mission
 from quadlib.config import load_yaml_mapping
 from quadlib.params import gains_file_to_params
 from quadlib.vehicle import load_vehicle
+from tests.paths import ROOT, RESULTS as COMMITTED
 
-RESULTS = Path("results/campaigns")
+RESULTS = COMMITTED / "campaigns"
+CAMPAIGNS = sorted(p.name for p in RESULTS.iterdir())   # no directory: an error, never an empty list
 
 
-@pytest.mark.parametrize("campaign", sorted(p.name for p in RESULTS.iterdir()) if RESULTS.exists() else [])
+def test_the_committed_campaigns_are_all_here():
+    assert len(CAMPAIGNS) == 15   # 3 controllers × 5 seeds (README Results)
+
+
+@pytest.mark.parametrize("campaign", CAMPAIGNS)
 def test_committed_best_gains_reproduce_the_recorded_fitness(campaign):
     d = RESULTS / campaign
     result = json.loads((d / "result.json").read_text())
@@ -27,7 +32,7 @@ def test_committed_best_gains_reproduce_the_recorded_fitness(campaign):
     store = ParamStore(controller)
     for name, value in gains_file_to_params(controller, load_yaml_mapping(d / "best.yaml"), str(d)).items():
         assert store.set(name, value) is None
-    mission = missionfile.load(json.loads((d / "campaign.json").read_text())["mission"])
+    mission = missionfile.load(ROOT / json.loads((d / "campaign.json").read_text())["mission"])
     v = load_vehicle()
     flight = fly_mission(v, v, store, mission.items, mission.home, start_position_m=(*mission.start_m, 0.0))
     s = flight.summary()

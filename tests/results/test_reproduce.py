@@ -9,7 +9,6 @@ import json
 import statistics
 import subprocess
 import sys
-from pathlib import Path
 
 import pytest
 
@@ -18,9 +17,7 @@ from quadlib.config import load_yaml_mapping
 from quadlib.indices import INDEX_NAMES
 from quadlib.params import CONTROLLERS
 from quadlib.vehicle import load_vehicle
-
-RESULTS = Path("results")
-committed = pytest.mark.skipif(not (RESULTS / "results.json").exists(), reason="no committed results yet")
+from tests.paths import README, RESULTS, ROOT
 
 
 @pytest.fixture(scope="module")
@@ -28,16 +25,14 @@ def res() -> dict:
     return json.loads((RESULTS / "results.json").read_text())
 
 
-@committed
 def test_readme_results_tables_are_the_committed_ones():
-    readme = Path("README.md").read_text()
+    readme = README.read_text()
     table_lines = [ln for ln in (RESULTS / "results.md").read_text().splitlines() if ln.startswith("|")]
     assert len(table_lines) > 40
     missing = [ln for ln in table_lines if ln not in readme]
     assert not missing, f"README lacks {len(missing)} table lines, e.g. {missing[0]}"
 
 
-@committed
 def test_mean_and_std_are_those_of_the_committed_best_flights(res):
     for c in CONTROLLERS:
         flights = [json.loads((RESULTS / "campaigns" / f"{c}-seed{s}" / "best" / "summary.json").read_text())
@@ -53,12 +48,11 @@ def test_mean_and_std_are_those_of_the_committed_best_flights(res):
         assert res["best_seed"][c] == reproduce.SEEDS[best]
 
 
-@committed
 @pytest.mark.parametrize("controller", CONTROLLERS)
 def test_flight_controller_defaults_are_the_best_campaigns_gains(res, controller):
     seed = res["best_seed"][controller]
     best = load_yaml_mapping(RESULTS / "campaigns" / f"{controller}-seed{seed}" / "best.yaml")
-    default = load_yaml_mapping(Path("fc/gains") / f"{controller}.yaml")
+    default = load_yaml_mapping(ROOT / "fc" / "gains" / f"{controller}.yaml")
     assert default == {k: v for k, v in best.items() if k != "controller"}
 
 
@@ -70,10 +64,9 @@ def test_robustness_vehicles_load_with_their_disturbances(tmp_path):
         assert v.disturbances.active == bool(dist)
 
 
-@committed
 def test_check_refies_pid_seed0_over_mavlink_and_the_row_holds(tmp_path):
     r = subprocess.run([sys.executable, "-m", "gcs", "reproduce", "--check", "--controllers", "pid"],
-                       capture_output=True, text=True, timeout=300)
+                       capture_output=True, text=True, timeout=300, cwd=ROOT)
     assert r.returncode == 0, r.stdout + r.stderr
     assert "the committed seed-0 rows hold" in r.stdout
 

@@ -79,11 +79,16 @@ def test_five_percent_loss_both_ways_gives_identical_trajectory(sim, instance, p
 
 def test_speedup_one_paces_to_wall_clock_without_changing_bits(sim, instance):
     sim(instance, "--speedup", "1")
-    t0 = time.monotonic()
-    got = fly(instance, 125)  # 0.5 s of simulated time
-    wall = time.monotonic() - t0
+    peer = Peer(instance, seed=7)
+    try:
+        first = peer.connect()
+        t0 = time.monotonic()
+        got = peer.fly(script, 125, first=first)  # 0.5 s of simulated time after the first state
+        wall = time.monotonic() - t0
+    finally:
+        peer.close()
     assert got == in_process(125)
-    assert wall >= 0.45
+    assert 0.49 <= wall <= 1.0    # real time: not faster, and not more than twice as slow under load
 
 
 def test_reset_returns_initial_state(sim, instance):

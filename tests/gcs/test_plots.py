@@ -1,0 +1,89 @@
+"""GIVEN a flight log whose errors are known THEN each figure draws them: the error panels
+plot x − xd, y − yd, z − zd against t, the cumulative-index panels end at the indices
+scipy's cumulative trapezoid gives, the 3-D path draws the path and its reference, and
+the PNGs are real pictures of the stated size, not merely files over some size."""
+from __future__ import annotations
+
+import matplotlib.image
+import numpy as np
+import pytest
+from scipy.integrate import cumulative_trapezoid
+
+from gcs import plots
+from quadlib import flightlog
+
+C = flightlog.COL
+
+
+@pytest.fixture
+def log():
+    t = np.arange(0, 2501) * 0.004 + 3.0          # a flight whose first sample is stamped 3 s
+    d = np.zeros((t.size, len(flightlog.COLUMNS)))
+    d[:, C["t_s"]] = t
+    tau = t - t[0]
+    d[:, C["xd_m"]], d[:, C["yd_m"]], d[:, C["zd_m"]] = 3 * np.cos(tau / 2), 1.5 * np.sin(tau), 2.0
+    d[:, C["x_m"]] = d[:, C["xd_m"]] + 0.1 * np.sin(2 * tau)
+    d[:, C["y_m"]] = d[:, C["yd_m"]] - 0.05
+    d[:, C["z_m"]] = d[:, C["zd_m"]] + 0.01 * tau
+    return d
+
+
+@pytest.fixture
+def figures(monkeypatch):
+    """Every figure the module saves, kept open for inspection (and still written)."""
+    kept = []
+
+    def keep(fig, out):
+        kept.append(fig)
+        fig.tight_layout()
+        fig.savefig(out, dpi=110)
+        return out
+    monkeypatch.setattr(plots, "_save", keep)
+    yield kept
+    for fig in kept:
+        plots.plt.close(fig)
+
+
+def test_the_error_panels_draw_the_logs_errors(log, figures, tmp_path):
+    plots.errors({"smc": log}, tmp_path / "e.png")
+    axes = figures[0].axes
+    tau = log[:, C["t_s"]]
+    want = (0.1 * np.sin(2 * (tau - tau[0])), np.full(tau.size, -0.05), 0.01 * (tau - tau[0]))
+    for ax, e in zip(axes, want):
+        (line,) = ax.get_lines()
+        x, y = line.get_data()
+        assert np.array_equal(x, tau) and y == pytest.approx(e, abs=1e-12)
+
+
+def test_the_cumulative_panels_end_at_the_indices(log, figures, tmp_path):
+    plots.cumulative_indices({"smc": log}, tmp_path / "i.png")
+    tau = log[:, C["t_s"]] - log[0, C["t_s"]]
+    e = np.stack([log[:, C[a]] - log[:, C[a[0] + "d_m"]] for a in ("x_m", "y_m", "z_m")], axis=1)
+    a, s = np.abs(e).sum(axis=1), (e * e).sum(axis=1)
+    want = [cumulative_trapezoid(f, tau, initial=0.0) for f in (a, s, tau * a, tau * s)]
+    for ax, w, name in zip(figures[0].axes, want, ("IAE", "ISE", "ITAE", "ITSE")):
+        (line,) = ax.get_lines()
+        x, y = line.get_data()
+        assert np.array_equal(x, tau) and y == pytest.approx(w, rel=1e-9, abs=1e-15)
+        assert name in ax.get_title()
+    total = flightlog.log_indices(log)["total"]
+    assert want[0][-1] == pytest.approx(total["iae"], rel=1e-12)
+
+
+def test_the_path_figure_draws_reference_and_flight(log, figures, tmp_path):
+    plots.path_3d({"smc": log}, tmp_path / "p.png")
+    ref, flown = figures[0].axes[0].get_lines()
+    assert ref.get_linestyle() == "--"
+    assert np.array_equal(ref.get_data_3d()[0], log[:, C["xd_m"]])
+    assert np.array_equal(flown.get_data_3d()[1], log[:, C["y_m"]])
+
+
+def test_the_pngs_are_pictures_of_the_stated_size_with_something_drawn(log, tmp_path):
+    paths = plots.flight_figures({"smc": log, "pid": log + 0.01}, tmp_path)
+    for path, inches in zip(paths, ((7, 5.5), (8, 7), (9, 6))):
+        img = matplotlib.image.imread(path)
+        assert img.shape[:2] == (round(inches[1] * 110), round(inches[0] * 110))
+        colours = np.unique((img[..., :3] * 255).astype(np.uint8).reshape(-1, 3), axis=0)
+        assert len(colours) > 50          # lines, text and anti-aliasing, not a blank canvas
+        ink = np.mean(img[..., :3].min(axis=2) < 0.9)
+        assert 0.01 < ink < 0.6          # some of the picture is drawn, most is background
