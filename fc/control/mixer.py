@@ -13,16 +13,23 @@ from __future__ import annotations
 import math
 
 from fc.control.model import ControlModel
+from fc.control.types import fmax, fmin
+from quadlib.jit import njit
+
+
+@njit(cache=True)
+def speeds_squared(U1, U2, U3, U4, c, d):
+    """Ω_j² of the unsaturated inverse of eq 22, rotors 1..4."""
+    t = U1 / (4.0 * c)
+    r = U2 / (2.0 * c)
+    p = U3 / (2.0 * c)
+    y = U4 / (4.0 * d)
+    return (t - p - y, t - r + y, t + p - y, t + r + y)
 
 
 def rotor_speeds_squared(U, model: ControlModel) -> tuple:
     """Ω_j² of the unsaturated inverse of eq 22."""
-    U1, U2, U3, U4 = U
-    t = U1 / (4.0 * model.c)
-    r = U2 / (2.0 * model.c)
-    p = U3 / (2.0 * model.c)
-    y = U4 / (4.0 * model.d)
-    return (t - p - y, t - r + y, t + p - y, t + r + y)
+    return speeds_squared(U[0], U[1], U[2], U[3], model.c, model.d)
 
 
 def forces_from_rotor_speeds(omega, model: ControlModel) -> tuple:
@@ -32,36 +39,45 @@ def forces_from_rotor_speeds(omega, model: ControlModel) -> tuple:
             model.d * (s[1] + s[3] - s[0] - s[2]))
 
 
-def saturate(U, model: ControlModel) -> tuple:
-    """U after the priority above: what the rotors can actually produce."""
-    U1, U2, U3, U4 = U
-    W = model.omega_max ** 2
-    U1 = min(max(U1, 0.0), 4.0 * model.c * W)
-    t = U1 / (4.0 * model.c)
-    tilt = (-U3 / (2.0 * model.c), -U2 / (2.0 * model.c), U3 / (2.0 * model.c), U2 / (2.0 * model.c))
+@njit(cache=True)
+def saturated(U1, U2, U3, U4, c, d, W):
+    """U after the priority above, with W = Ω_max²: what the rotors can actually produce."""
+    U1 = fmin(fmax(U1, 0.0), 4.0 * c * W)
+    t = U1 / (4.0 * c)
+    tilt = (-U3 / (2.0 * c), -U2 / (2.0 * c), U3 / (2.0 * c), U2 / (2.0 * c))
     k = 1.0
     for a in tilt:  # largest k in [0, 1] with 0 ≤ t + k a ≤ W for every rotor
         if a > 0.0:
-            k = min(k, (W - t) / a)
+            k = fmin(k, (W - t) / a)
         elif a < 0.0:
-            k = min(k, t / -a)
-    k = max(k, 0.0)
-    base = [t + k * a for a in tilt]
-    lo, hi = -math.inf, math.inf  # bounds on y = U4/4d with 0 ≤ base ∓ y ≤ W
-    for b, sign in zip(base, (-1.0, 1.0, -1.0, 1.0)):
-        if sign > 0.0:
-            lo, hi = max(lo, -b), min(hi, W - b)
+            k = fmin(k, t / -a)
+    k = fmax(k, 0.0)
+    lo, hi = -math.inf, math.inf  # bounds on y = U4/4d with 0 ≤ t + k a ∓ y ≤ W
+    for j in range(4):
+        b = t + k * tilt[j]
+        if j % 2 == 1:   # rotors 2 and 4 add y
+            lo, hi = fmax(lo, -b), fmin(hi, W - b)
         else:
-            lo, hi = max(lo, b - W), min(hi, b)
-    y = min(max(U4 / (4.0 * model.d), lo), hi) if lo <= hi else 0.0
-    return (U1, k * U2, k * U3, 4.0 * model.d * y)
+            lo, hi = fmax(lo, b - W), fmin(hi, b)
+    y = fmin(fmax(U4 / (4.0 * d), lo), hi) if lo <= hi else 0.0
+    return (U1, k * U2, k * U3, 4.0 * d * y)
+
+
+def saturate(U, model: ControlModel) -> tuple:
+    """U after the priority above: what the rotors can actually produce."""
+    return saturated(U[0], U[1], U[2], U[3], model.c, model.d, model.omega_max ** 2)
+
+
+@njit(cache=True)
+def command(speed_squared, omega_max):
+    """One rotor's normalised command Ω_j / Ω_max in [0, 1] from its Ω_j²."""
+    return fmin(math.sqrt(fmax(speed_squared, 0.0)) / omega_max, 1.0)
 
 
 def mix(U, model: ControlModel) -> tuple:
     """Normalised rotor commands Ω_j / Ω_max in [0, 1] for rotors 1..4."""
     sq = rotor_speeds_squared(saturate(U, model), model)
-    top = model.omega_max
-    return tuple(min(math.sqrt(max(s, 0.0)) / top, 1.0) for s in sq)
+    return tuple(command(s, model.omega_max) for s in sq)
 
 
 def residual_speed(commands, model: ControlModel) -> float:

@@ -20,11 +20,21 @@ from scipy.linalg import expm
 
 from fc.control.gains import OuterLoopGains
 from fc.control.model import ControlModel
-from fc.control.types import Reference, State
+from fc.control.types import Reference, State, fmax, fmin
+from quadlib.jit import njit
 
 # The divisor m/U1 of eq 41 is taken with U1 at least half the weight, so a momentary
 # thrust dip (SMC's U1 can reach zero above the reference) cannot ask for a huge tilt.
 MIN_U1_FRACTION_OF_WEIGHT = 0.5
+
+
+@njit(cache=True)
+def filter_step(P0, P1, P2, P3, G0, G1, w, y, yd, r):
+    """(y, ẏ) → (y⁺, ẏ⁺, ÿ⁺) after one period with input r held: [y⁺, ẏ⁺] = Φ [y, ẏ] + Γ r,
+    ÿ⁺ = ω² (r − y⁺) − 2 ω ẏ⁺ (Φ = P0..P3 row-major, Γ = G0, G1)."""
+    y1 = P0 * y + P1 * yd + G0 * r
+    yd1 = P2 * y + P3 * yd + G1 * r
+    return y1, yd1, w * w * (r - y1) - 2.0 * w * yd1
 
 
 class CommandFilter:
@@ -42,20 +52,25 @@ class CommandFilter:
 
     def step(self, y: float, yd: float, r: float) -> tuple[float, float, float]:
         """(y, ẏ) → (y⁺, ẏ⁺, ÿ⁺) after one period with input r held."""
-        P, G = self.P, self.G
-        y1 = P[0] * y + P[1] * yd + G[0] * r
-        yd1 = P[2] * y + P[3] * yd + G[1] * r
-        return y1, yd1, self.w * self.w * (r - y1) - 2.0 * self.w * yd1
+        return filter_step(*self.P, *self.G, self.w, y, yd, r)
+
+
+@njit(cache=True)
+def tilt(x, vx, y, vy, psi, xd, vxd, axd, yd, vyd, ayd, U1, kp, kd, max_tilt_rad, m, g):
+    """Raw (φd, θd) in rad of eq 41–42, each clamped to ±max_tilt_rad:
+    ẍc = ẍd + kd (ẋd − ẋ) + kp (xd − x) (and ÿc), (φd, θd) = (m / U1) R(ψ) (ẍc, ÿc) with
+    the rows (sin ψ, −cos ψ) and (cos ψ, sin ψ), U1 floored at half the weight."""
+    ax = axd + kd * (vxd - vx) + kp * (xd - x)
+    ay = ayd + kd * (vyd - vy) + kp * (yd - y)
+    k = m / fmax(U1, MIN_U1_FRACTION_OF_WEIGHT * m * g)
+    s, c = math.sin(psi), math.cos(psi)
+    phi = k * (s * ax - c * ay)
+    theta = k * (c * ax + s * ay)
+    return fmin(fmax(phi, -max_tilt_rad), max_tilt_rad), fmin(fmax(theta, -max_tilt_rad), max_tilt_rad)
 
 
 def desired_tilt(state: State, ref: Reference, U1: float, gains: OuterLoopGains, model: ControlModel):
     """Raw (φd, θd) in rad from eq 41–42, clamped to ±max_tilt_rad."""
-    x = state.x
-    ax = ref.acc_m_s2[0] + gains.kd * (ref.vel_m_s[0] - x[9]) + gains.kp * (ref.pos_m[0] - x[8])
-    ay = ref.acc_m_s2[1] + gains.kd * (ref.vel_m_s[1] - x[11]) + gains.kp * (ref.pos_m[1] - x[10])
-    k = model.m / max(U1, MIN_U1_FRACTION_OF_WEIGHT * model.m * model.g)
-    s, c = math.sin(x[4]), math.cos(x[4])
-    phi = k * (s * ax - c * ay)
-    theta = k * (c * ax + s * ay)
-    lim = gains.max_tilt_rad
-    return min(max(phi, -lim), lim), min(max(theta, -lim), lim)
+    x, p, v, a = state.x, ref.pos_m, ref.vel_m_s, ref.acc_m_s2
+    return tilt(x[8], x[9], x[10], x[11], x[4], p[0], v[0], a[0], p[1], v[1], a[1], U1, gains.kp, gains.kd,
+                gains.max_tilt_rad, model.m, model.g)

@@ -17,14 +17,19 @@ import math
 
 from fc.control.gains import PIDGains
 from fc.control.model import ControlModel
-from fc.control.types import AttitudeRef, State, wrap_pi
+from fc.control.types import AttitudeRef, State, fmax, wrap_pi
+from quadlib.jit import njit
 
 
 INITIAL_MEMORY = (0.0, None) * 4
 
 
-def _channel(P, I, D, N, e, integral, filt, dt):
-    if filt is None:
+@njit(cache=True)
+def channel(P, I, D, N, e, integral, filt, dt):
+    """(U, integral, filter) of one channel after one period; ``filt`` NaN: the first step
+    (the filter starts at e, so there is no derivative kick). Written once: the compiled
+    kernel (fc.control.kernel) flies this text."""
+    if math.isnan(filt):
         filt = e
     integral = integral + e * dt
     u = P * e + I * integral + D * N * (e - filt)
@@ -32,13 +37,23 @@ def _channel(P, I, D, N, e, integral, filt, dt):
     return u, integral, a * filt + (1.0 - a) * e
 
 
+@njit(cache=True)
+def u1(x1, x3, x7, zd, P_z, I_z, D_z, N, integral, filt, dt, m, g):
+    """(U1, integral, filter): U1 = m g / (cos φ cos θ) + PID(e7), e7 = zd − z; clamped at 0."""
+    u, i, f = channel(P_z, I_z, D_z, N, zd - x7, integral, filt, dt)
+    ff = m * g / (math.cos(x1) * math.cos(x3))
+    return fmax(0.0, ff + u), i, f
+
+
+def _nan(f):
+    return math.nan if f is None else f
+
+
 def altitude(state: State, ref: AttitudeRef, gains: PIDGains, model: ControlModel, memory, dt):
-    """U1 = m g / (cos φ cos θ) + PID(e7), e7 = zd − z; clamped at 0."""
     x = state.x
-    e7 = ref.z[0] - x[6]
-    u, i, f = _channel(gains.P_z, gains.I_z, gains.D_z, gains.N, e7, memory[0], memory[1], dt)
-    ff = model.m * model.g / (math.cos(x[0]) * math.cos(x[2]))
-    return max(0.0, ff + u), (i, f) + tuple(memory[2:])
+    U1, i, f = u1(x[0], x[2], x[6], ref.z[0], gains.P_z, gains.I_z, gains.D_z, gains.N, memory[0],
+                  _nan(memory[1]), dt, model.m, model.g)
+    return U1, (i, f) + tuple(memory[2:])
 
 
 def attitude(state: State, ref: AttitudeRef, gains: PIDGains, model: ControlModel, memory, dt):
@@ -46,7 +61,7 @@ def attitude(state: State, ref: AttitudeRef, gains: PIDGains, model: ControlMode
     x = state.x
     e1, e3, e5 = ref.phi[0] - x[0], ref.theta[0] - x[2], wrap_pi(ref.psi[0] - x[4])
     g = gains
-    U2, i1, f1 = _channel(g.P_phi, g.I_phi, g.D_phi, g.N, e1, memory[2], memory[3], dt)
-    U3, i3, f3 = _channel(g.P_theta, g.I_theta, g.D_theta, g.N, e3, memory[4], memory[5], dt)
-    U4, i5, f5 = _channel(g.P_psi, g.I_psi, g.D_psi, g.N, e5, memory[6], memory[7], dt)
+    U2, i1, f1 = channel(g.P_phi, g.I_phi, g.D_phi, g.N, e1, memory[2], _nan(memory[3]), dt)
+    U3, i3, f3 = channel(g.P_theta, g.I_theta, g.D_theta, g.N, e3, memory[4], _nan(memory[5]), dt)
+    U4, i5, f5 = channel(g.P_psi, g.I_psi, g.D_psi, g.N, e5, memory[6], _nan(memory[7]), dt)
     return (U2, U3, U4), (memory[0], memory[1], i1, f1, i3, f3, i5, f5)

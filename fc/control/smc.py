@@ -2,6 +2,10 @@
 
 Errors e_i = x_i − x_id; surfaces S = K e + ė; switching U = −β sat(S/ε) with the
 boundary layer of eq 30–31. Frame: the paper's z-up world (no NED here).
+
+``u1`` and ``u_channel`` are the law, written once: compiled, they are what the lockstep
+kernel (fc.control.kernel) flies; ``altitude``/``attitude`` are the Controller interface
+over them.
 """
 from __future__ import annotations
 
@@ -9,9 +13,13 @@ import math
 
 from fc.control.gains import SMCGains
 from fc.control.model import ControlModel
-from fc.control.types import AttitudeRef, State, wrap_pi
+from fc.control.types import AttitudeRef, State, fmax, wrap_pi
+from quadlib.jit import njit
+
+INITIAL_MEMORY = None  # memoryless
 
 
+@njit(cache=True)
 def sat(s: float) -> float:
     """eq 30: s inside the unit band, its sign outside."""
     if s > 1.0:
@@ -21,43 +29,46 @@ def sat(s: float) -> float:
     return s
 
 
-INITIAL_MEMORY = None  # memoryless
+@njit(cache=True)
+def u1(x1, x3, x7, x8, zd, zd_dot, zd_ddot, K4, eps4, sigma4, m, g):
+    """U1 = −β1 sat(S7/ε4), S7 = K4 e7 + e8, β1 = |K4 e8 − g − ẍ7d| / (cos x1 cos x3 / m) + σ4
+    (eq 38). U1 < 0 (above the reference and climbing) is clamped to 0: rotors cannot push
+    down. Inside the boundary layer the law holds hover with S7 = −ε4 m g / β1, i.e. an
+    altitude offset of about −ε4/K4 · m g / (m g + σ4) below the reference, as written."""
+    e7 = x7 - zd
+    e8 = x8 - zd_dot
+    S7 = K4 * e7 + e8
+    gx = math.cos(x1) * math.cos(x3) / m
+    beta1 = abs(K4 * e8 - g - zd_ddot) / gx + sigma4
+    return fmax(0.0, -beta1 * sat(S7 / eps4))
+
+
+@njit(cache=True)
+def u_channel(e, e_dot, f1, f2, ref_ddot, K, eps, sigma, b):
+    """One attitude channel of eq 38: U = −β sat(S/ε), S = K e + ė,
+    β = |K ė + f(x) − ẍd| / b + σ, with the model's coupling f(x) = f1 + f2 (roll:
+    a1 x4 x6 + a2 Ω x4; pitch: a3 x2 x6 + a4 Ω x2; yaw: a5 x2 x4 + 0)."""
+    S = K * e + e_dot
+    beta = abs(K * e_dot + f1 + f2 - ref_ddot) / b + sigma
+    return -beta * sat(S / eps)
 
 
 def altitude(state: State, ref: AttitudeRef, gains: SMCGains, model: ControlModel, memory, dt):
-    """U1 = −β1 sat(S7/ε4), β1 = |K4 e8 − g − ẍ7d| / (cos x1 cos x3 / m) + σ4 (eq 38).
-
-    U1 < 0 (above the reference and climbing) is clamped to 0: rotors cannot push down.
-    Inside the boundary layer the law holds hover with S7 = −ε4 m g / β1, i.e. an
-    altitude offset of about −ε4/K4 · m g / (m g + σ4) below the reference, as written.
-    """
     x = state.x
     zd, zd_dot, zd_ddot = ref.z
-    e7 = x[6] - zd
-    e8 = x[7] - zd_dot
-    S7 = gains.K4 * e7 + e8
-    gx = math.cos(x[0]) * math.cos(x[2]) / model.m
-    beta1 = abs(gains.K4 * e8 - model.g - zd_ddot) / gx + gains.sigma4
-    return max(0.0, -beta1 * sat(S7 / gains.eps4)), memory
+    return u1(x[0], x[2], x[6], x[7], zd, zd_dot, zd_ddot, gains.K4, gains.eps4, gains.sigma4, model.m, model.g), memory
 
 
 def attitude(state: State, ref: AttitudeRef, gains: SMCGains, model: ControlModel, memory, dt):
     """(U2, U3, U4) of eq 38 for roll, pitch and yaw."""
-    x = state.x
-    Om = state.Omega_rad_s
+    x, Om, md, g = state.x, state.Omega_rad_s, model, gains
     phid, phid_dot, phid_ddot = ref.phi
     thd, thd_dot, thd_ddot = ref.theta
     psid, psid_dot, psid_ddot = ref.psi
-    e1, e2 = x[0] - phid, x[1] - phid_dot
-    S1 = gains.K1 * e1 + e2
-    beta2 = abs(gains.K1 * e2 + model.a1 * x[3] * x[5] + model.a2 * Om * x[3] - phid_ddot) / model.b1 + gains.sigma1
-    U2 = -beta2 * sat(S1 / gains.eps1)
-    e3, e4 = x[2] - thd, x[3] - thd_dot
-    S3 = gains.K2 * e3 + e4
-    beta3 = abs(gains.K2 * e4 + model.a3 * x[1] * x[5] + model.a4 * Om * x[1] - thd_ddot) / model.b2 + gains.sigma2
-    U3 = -beta3 * sat(S3 / gains.eps2)
-    e5, e6 = wrap_pi(x[4] - psid), x[5] - psid_dot
-    S5 = gains.K3 * e5 + e6
-    beta4 = abs(gains.K3 * e6 + model.a5 * x[1] * x[3] - psid_ddot) / model.b3 + gains.sigma3
-    U4 = -beta4 * sat(S5 / gains.eps3)
+    U2 = u_channel(x[0] - phid, x[1] - phid_dot, md.a1 * x[3] * x[5], md.a2 * Om * x[3], phid_ddot,
+                   g.K1, g.eps1, g.sigma1, md.b1)
+    U3 = u_channel(x[2] - thd, x[3] - thd_dot, md.a3 * x[1] * x[5], md.a4 * Om * x[1], thd_ddot,
+                   g.K2, g.eps2, g.sigma2, md.b2)
+    U4 = u_channel(wrap_pi(x[4] - psid), x[5] - psid_dot, md.a5 * x[1] * x[3], 0.0, psid_ddot,
+                   g.K3, g.eps3, g.sigma3, md.b3)
     return (U2, U3, U4), memory

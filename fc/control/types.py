@@ -5,6 +5,8 @@ import math
 from dataclasses import dataclass
 from typing import Any, NamedTuple
 
+from quadlib.jit import njit
+
 
 class State(NamedTuple):
     """The control-model state of eq 21 and the residual rotor speed of eq 23.
@@ -56,6 +58,19 @@ class ControlOutput(NamedTuple):
     attitude_ref: AttitudeRef | None = None
 
 
+@njit(cache=True)
 def wrap_pi(a: float) -> float:
     """Angle in [−π, π)."""
     return a - 2.0 * math.pi * math.floor((a + math.pi) / (2.0 * math.pi))
+
+
+# CPython's min/max (the first argument is kept on ties), so the compiled laws give the bits
+# plain Python gives, signed zeros included; numba's own min/max may pick the other one.
+@njit(cache=True)
+def fmin(a: float, b: float) -> float:
+    return b if b < a else a
+
+
+@njit(cache=True)
+def fmax(a: float, b: float) -> float:
+    return b if b > a else a
