@@ -6,17 +6,17 @@ from __future__ import annotations
 from pathlib import Path
 
 from fc.control import Controller, ControlModel
-from fc.control.gains import GAINS_DIR, GAINS_TYPES
+from fc.control.gains import GAINS_DIR, gains_from_params
 from fc.executor import Speeds
 from fc.flight import Limits
-from quadlib.config import from_mapping, load_yaml_mapping
-from quadlib.params import BY_NAME, CONTROLLERS, PARAMS, controller_params, gains_file_to_params
+from quadlib.config import load_yaml_mapping
+from quadlib.params import BY_NAME, CONTROLLERS, OUTER_LOOP, PARAMS, gains_file_to_params
 from quadlib.simlink import f32
 
 
 class ParamStore:
     def __init__(self, controller: str, gains_path: str | Path | None = None):
-        self.values: dict[str, float] = {p.name: f32(p.default) for p in PARAMS if p.controller is None}
+        self.values: dict[str, float] = {p.name: f32(p.default) for p in PARAMS if p.section in (None, OUTER_LOOP)}
         for name in CONTROLLERS:
             path = gains_path if (name == controller and gains_path) else GAINS_DIR / f"{name}.yaml"
             self.values.update({k: f32(v) for k, v in
@@ -46,15 +46,7 @@ class ParamStore:
 
     def gains(self, controller: str | None = None):
         """The gains dataclass of ``controller`` (default: CTRL_TYPE) from current values."""
-        controller = controller or self.controller_name
-        mapping: dict = {"outer_loop": {}}
-        for spec in controller_params(controller):
-            key = spec.gains_key
-            if key.startswith("outer_loop."):
-                mapping["outer_loop"][key.split(".", 1)[1]] = self.values[spec.name]
-            else:
-                mapping[key] = self.values[spec.name]
-        return from_mapping(GAINS_TYPES[controller], mapping, "parameters")
+        return gains_from_params(controller or self.controller_name, self.values)
 
     def make_controller(self, model: ControlModel, dt_s: float) -> Controller:
         return Controller(self.controller_name, self.gains(), model, dt_s)

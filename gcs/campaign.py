@@ -30,7 +30,7 @@ from gcs.processes import Pair, claim_instance
 from gcs.pso import PSO, PSOConfig
 from quadlib import flightlog
 from quadlib.config import ConfigError, load_yaml_mapping
-from quadlib.params import controller_params
+from quadlib.params import OUTER_LOOP, section_params
 from quadlib.simlink import f32
 
 BOUNDS_DIR = Path(__file__).resolve().parent / "bounds"
@@ -59,7 +59,7 @@ class Space:
 def load_bounds(controller: str, path: str | Path | None = None) -> Space:
     path = Path(path) if path else BOUNDS_DIR / f"{controller}.yaml"
     data = load_yaml_mapping(path)
-    by_key = {p.gains_key: p for p in controller_params(controller) if p.controller == controller}
+    by_key = {p.key: p for p in section_params(controller)}
     keys, names, lo, hi = [], [], [], []
     for key, value in data.items():
         spec = by_key.get(key)
@@ -313,13 +313,8 @@ def _remove_log(path: str) -> None:
 def gains_file(controller: str, flown: dict) -> dict:
     """A gains file (as fc/gains/*.yaml) from the parameter values a flight flew."""
     out: dict = {"controller": controller}
-    outer = {}
-    for spec in controller_params(controller):
-        if spec.gains_key.startswith("outer_loop."):
-            outer[spec.gains_key.split(".", 1)[1]] = float(flown[spec.name])
-        else:
-            out[spec.gains_key] = float(flown[spec.name])
-    out["outer_loop"] = outer
+    out.update({p.key: float(flown[p.name]) for p in section_params(controller)})
+    out[OUTER_LOOP] = {p.key: float(flown[p.name]) for p in section_params(OUTER_LOOP)}
     return out
 
 

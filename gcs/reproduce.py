@@ -21,7 +21,7 @@ from gcs.pso import PSOConfig
 from quadlib import flightlog
 from quadlib.config import load_yaml_mapping
 from quadlib.indices import INDEX_NAMES
-from quadlib.params import CONTROLLERS, controller_params
+from quadlib.params import CONTROLLERS, OUTER_LOOP, section_params
 from quadlib.simlink import f32
 from quadlib.vehicle import DEFAULT_VEHICLE
 
@@ -262,14 +262,15 @@ def default_gains(out: Path, controller: str, seeds) -> str:
     s = best_seed(out, controller, seeds)
     best = load_yaml_mapping(campaign_dir(out, controller, s) / "best.yaml")
     fit = campaign_result(out, controller, s)["best_fitness"]
-    specs = {p.gains_key: p for p in controller_params(controller)}
+    specs = {p.key: p for p in section_params(controller)}
+    outer = {p.key: p for p in section_params(OUTER_LOOP)}
     lines = [f"# {controller}: PSO-tuned by `python -m gcs reproduce`: the best of seeds "
              f"{', '.join(map(str, seeds))} (seed {s}, total IAE {fit:.6f} on the figure-8);",
              f"# results/campaigns/{controller}-seed{s}/. Bounds and their reasons: gcs/bounds/{controller}.yaml."]
     for key, value in best.items():
         if key == "outer_loop":
             lines.append("outer_loop:   # shared outer loop (eq 41-42), not tuned by the paper's PSO")
-            lines += [f"  {k}: {float(v)!r}   # {specs['outer_loop.' + k].unit}" for k, v in value.items()]
+            lines += [f"  {k}: {float(v)!r}   # {outer[k].unit}" for k, v in value.items()]
         elif key != "controller":
             lines.append(f"{key}: {float(value)!r}   # {specs[key].unit}, {specs[key].doc}")
     return "\n".join(lines) + "\n"

@@ -14,8 +14,15 @@ REAL32, INT32 = 9, 6  # MAV_PARAM_TYPE_REAL32, MAV_PARAM_TYPE_INT32
 CONTROLLERS = ("pid", "backstepping", "smc")  # CTRL_TYPE 0, 1, 2
 
 
+OUTER_LOOP = "outer_loop"   # the section of the gains shared by the three laws
+
+
 @dataclass(frozen=True)
 class ParamSpec:
+    """One parameter, written once: its MAVLink name, default, range, unit and meaning, and
+    for a gain where it lives (``section``: a controller, or OUTER_LOOP; ``key``: its name
+    in a gains file and in the law's gains dataclass, the paper's symbol)."""
+
     name: str
     default: float
     min: float
@@ -23,8 +30,8 @@ class ParamSpec:
     unit: str
     doc: str
     type: int = REAL32
-    controller: str | None = None   # the gains file this belongs to
-    gains_key: str | None = None    # its key there (outer_loop.* for the shared loop)
+    section: str | None = None
+    key: str | None = None
 
     def check(self, value: float) -> str | None:
         """None if ``value`` is acceptable, else the reason it is refused."""
@@ -37,26 +44,30 @@ class ParamSpec:
         return None
 
 
+def _gain(name, key, section, unit, doc, lo=1e-6, hi=100.0, default=math.nan) -> ParamSpec:
+    return ParamSpec(name, default, lo, hi, unit, doc, section=section, key=key)
+
+
 def _table() -> list[ParamSpec]:
     """Gains have no default here: the FC takes them from fc/gains/<controller>.yaml."""
-    nan = math.nan
     t = [ParamSpec("CTRL_TYPE", 2, 0, 2, "", "controller: 0 PID, 1 backstepping, 2 SMC", type=INT32)]
-    for short, key, unit, hi in (("K", "K", "1/s", 100.0), ("EPS", "eps", "rad/s (m/s for 4)", 50.0),
-                                 ("SIG", "sigma", "N (N·m for 3)", 50.0)):
-        t += [ParamSpec(f"SMC_{short}{i}", nan, 1e-6, hi, unit, f"sliding mode {key}{i}",
-                        controller="smc", gains_key=f"{key}{i}") for i in range(1, 5)]
-    t += [ParamSpec(f"BS_A{i}", nan, 1e-6, 100.0, "1/s", f"backstepping alpha{i}",
-                    controller="backstepping", gains_key=f"alpha{i}") for i in range(1, 9)]
+    axes = ("roll", "pitch", "yaw", "altitude")
+    t += [_gain(f"SMC_K{i}", f"K{i}", "smc", "1/s", f"{axes[i - 1]} surface slope") for i in range(1, 5)]
+    t += [_gain(f"SMC_EPS{i}", f"eps{i}", "smc", "m/s" if i == 4 else "rad/s", f"{axes[i - 1]} boundary layer", hi=50.0)
+          for i in range(1, 5)]
+    t += [_gain(f"SMC_SIG{i}", f"sigma{i}", "smc", "N·m" if i == 3 else "N",
+                f"{axes[i - 1]} switching margin (on U{i + 1 if i < 4 else 1})", hi=50.0) for i in range(1, 5)]
+    t += [_gain(f"BS_A{i}", f"alpha{i}", "backstepping", "1/s", f"backstepping alpha{i}: {axes[(i - 1) // 2]}"
+                + (" rate" if i % 2 == 0 else "")) for i in range(1, 9)]
     # U2, U3 are forces (N), U4 a torque (N·m), U1 a force: the units of each term follow
     for axis, sym, u, e in (("ROLL", "phi", "N", "rad"), ("PITCH", "theta", "N", "rad"),
                             ("YAW", "psi", "N·m", "rad"), ("Z", "z", "N", "m")):
         units = {"P": f"{u}/{e}", "I": f"{u}/({e}·s)", "D": f"{u}·s/{e}"}
-        t += [ParamSpec(f"PID_{axis}_{term}", nan, 0.0, 100.0, units[term], f"PID {term} gain on {sym}",
-                        controller="pid", gains_key=f"{term}_{sym}") for term in "PID"]
-    t.append(ParamSpec("PID_N", nan, 1e-3, 1000.0, "rad/s", "PID derivative filter N", controller="pid",
-                       gains_key="N"))
-    t += [ParamSpec("POS_KP", 2.0, 0.0, 50.0, "1/s²", "outer loop position gain (eq 42)", gains_key="outer_loop.kp"),
-          ParamSpec("POS_KD", 1.0, 0.0, 50.0, "1/s", "outer loop velocity gain (eq 42)", gains_key="outer_loop.kd"),
+        t += [_gain(f"PID_{axis}_{term}", f"{term}_{sym}", "pid", units[term], f"PID {term} gain on {sym}", lo=0.0)
+              for term in "PID"]
+    t.append(_gain("PID_N", "N", "pid", "rad/s", "PID derivative filter coefficient N", lo=1e-3, hi=1000.0))
+    t += [_gain("POS_KP", "kp", OUTER_LOOP, "1/s²", "outer loop position gain (eq 42 reading: 2)", 0.0, 50.0, 2.0),
+          _gain("POS_KD", "kd", OUTER_LOOP, "1/s", "outer loop velocity gain (eq 42 reading: 1)", 0.0, 50.0, 1.0),
           ParamSpec("MIS_TAKEOFF_SPD", 0.5, 0.05, 5.0, "m/s", "mean climb speed of a takeoff"),
           ParamSpec("MIS_CRUISE_SPD", 1.0, 0.05, 10.0, "m/s", "path speed until DO_CHANGE_SPEED"),
           ParamSpec("MIS_ACCEL", 1.0, 0.05, 10.0, "m/s²", "peak path acceleration when speeding up or slowing"),
@@ -75,39 +86,42 @@ BY_NAME: dict[str, ParamSpec] = {p.name: p for p in PARAMS}
 assert all(len(p.name) <= 16 for p in PARAMS)
 
 
+def section_params(section: str) -> list[ParamSpec]:
+    """The gains of one section (a controller or OUTER_LOOP), in their order."""
+    return [p for p in PARAMS if p.section == section]
+
+
 def controller_params(controller: str) -> list[ParamSpec]:
     """The gains of one controller plus the shared outer loop."""
-    return [p for p in PARAMS if p.controller == controller or (p.gains_key or "").startswith("outer_loop.")]
+    return section_params(controller) + section_params(OUTER_LOOP)
 
 
 def gains_file_to_params(controller: str, mapping: dict, source: str) -> dict[str, float]:
-    """{param name: value} from a gains-file mapping; ConfigError naming a bad entry."""
+    """{param name: value} from a gains-file mapping (the law's keys, and an optional
+    ``outer_loop:`` section of kp, kd); ConfigError naming a bad entry."""
     from quadlib.config import ConfigError, number
 
-    specs = controller_params(controller)
-    flat = {}
-    for key, value in mapping.items():
-        if key == "controller":
-            if value != controller:
-                raise ConfigError(f"{source}: controller: file is for {value!r}, not {controller!r}")
-            continue
-        if key == "outer_loop" and isinstance(value, dict):
-            flat.update({f"outer_loop.{k}": v for k, v in value.items()})
-        else:
-            flat[key] = value
-    by_key = {p.gains_key: p for p in specs}
-    for key in flat:
-        if key not in by_key and not key.startswith("outer_loop."):
-            raise ConfigError(f"{source}: {key}: unknown key for {controller}")
+    mapping = dict(mapping)
+    named = mapping.pop("controller", controller)
+    if named != controller:
+        raise ConfigError(f"{source}: controller: file is for {named!r}, not {controller!r}")
+    outer = mapping.pop(OUTER_LOOP, {})
+    if not isinstance(outer, dict):
+        raise ConfigError(f"{source}: {OUTER_LOOP}: expected a section of kp, kd, got {outer!r}")
     out = {}
-    for spec in specs:
-        if spec.gains_key not in flat:
-            if spec.gains_key.startswith("outer_loop."):
+    for prefix, section, entries, required in (("", controller, mapping, True), (f"{OUTER_LOOP}.", OUTER_LOOP, outer, False)):
+        specs = {p.key: p for p in section_params(section)}
+        for key in entries:
+            if key not in specs:
+                raise ConfigError(f"{source}: {prefix}{key}: unknown key for {controller if prefix == '' else prefix[:-1]}")
+        for key, spec in specs.items():
+            if key not in entries:
+                if required:
+                    raise ConfigError(f"{source}: {prefix}{key}: missing")
                 continue
-            raise ConfigError(f"{source}: {spec.gains_key}: missing")
-        v = number(source, spec.gains_key, flat[spec.gains_key])
-        reason = spec.check(v)
-        if reason:
-            raise ConfigError(f"{source}: {spec.gains_key}: {reason}")
-        out[spec.name] = v
+            v = number(source, prefix + key, entries[key])
+            reason = spec.check(v)
+            if reason:
+                raise ConfigError(f"{source}: {prefix}{key}: {reason}")
+            out[spec.name] = v
     return out

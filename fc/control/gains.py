@@ -1,93 +1,59 @@
 """Tuned parameters of each controller (the paper's Table 1) and of the shared outer loop,
-as frozen dataclasses loaded from ``fc/gains/*.yaml``. Keys are the paper's symbols."""
+as frozen dataclasses whose fields are the rows of quadlib.params: each gain's key (the
+paper's symbol), unit, range and meaning are written there once, and its MAVLink name
+with them. Loaded from ``fc/gains/*.yaml`` or from parameter values."""
 from __future__ import annotations
 
 import dataclasses
-from dataclasses import dataclass, field
 from pathlib import Path
 
-from quadlib.config import ConfigError, from_mapping, load_yaml_mapping, param
+from quadlib.config import ConfigError, load_yaml_mapping
+from quadlib.params import CONTROLLERS, OUTER_LOOP, gains_file_to_params, section_params
 
 GAINS_DIR = Path(__file__).resolve().parent.parent / "gains"
 
 
-@dataclass(frozen=True)
-class OuterLoopGains:
-    """Position loop of eq 39–42 and the filter that differentiates φd, θd."""
-
-    kp: float = param(2.0, unit="1/s²", doc="position gain (eq 42 reading: 2)")
-    kd: float = param(1.0, unit="1/s", doc="velocity gain (eq 42 reading: 1)")
-    filter_omega_rad_s: float = param(30.0, unit="rad/s", doc="natural frequency of the φd/θd command filter", positive=True)
-    max_tilt_rad: float = param(0.5, unit="rad", doc="clamp on |φd| and |θd|", positive=True)
-
-
-@dataclass(frozen=True)
-class SMCGains:
-    """Sliding mode, §3.1: surfaces S = K e + ė, boundary layers ε, margins σ."""
-
-    K1: float = param(unit="1/s", doc="roll surface slope", positive=True)
-    K2: float = param(unit="1/s", doc="pitch surface slope", positive=True)
-    K3: float = param(unit="1/s", doc="yaw surface slope", positive=True)
-    K4: float = param(unit="1/s", doc="altitude surface slope", positive=True)
-    eps1: float = param(unit="rad/s", doc="roll boundary layer", positive=True)
-    eps2: float = param(unit="rad/s", doc="pitch boundary layer", positive=True)
-    eps3: float = param(unit="rad/s", doc="yaw boundary layer", positive=True)
-    eps4: float = param(unit="m/s", doc="altitude boundary layer", positive=True)
-    sigma1: float = param(unit="N", doc="roll switching margin (on U2)", positive=True)
-    sigma2: float = param(unit="N", doc="pitch switching margin (on U3)", positive=True)
-    sigma3: float = param(unit="N·m", doc="yaw switching margin (on U4)", positive=True)
-    sigma4: float = param(unit="N", doc="altitude switching margin (on U1)", positive=True)
-    outer_loop: OuterLoopGains = field(default_factory=OuterLoopGains)
+def _gains_type(name: str, section: str, doc: str, extra=()):
+    """A frozen dataclass with one float field per row of ``section``, then ``extra``."""
+    rows = section_params(section)
+    fields = [(p.key, float, dataclasses.field(default=p.default, metadata={"param": p}) if p.default == p.default
+               else dataclasses.field(metadata={"param": p})) for p in rows]
+    cls = dataclasses.make_dataclass(name, fields + list(extra), frozen=True)
+    cls.__module__ = __name__
+    cls.__doc__ = doc + "\n\n" + "\n".join(f"{p.key}: {p.doc}, {p.unit} (MAVLink {p.name}, [{p.min:g}, {p.max:g}])"
+                                          for p in rows)
+    return cls
 
 
-@dataclass(frozen=True)
-class BacksteppingGains:
-    """Backstepping, §3.2 eq 42: α1..α8 > 0."""
-
-    alpha1: float = param(unit="1/s", doc="roll", positive=True)
-    alpha2: float = param(unit="1/s", doc="roll rate", positive=True)
-    alpha3: float = param(unit="1/s", doc="pitch", positive=True)
-    alpha4: float = param(unit="1/s", doc="pitch rate", positive=True)
-    alpha5: float = param(unit="1/s", doc="yaw", positive=True)
-    alpha6: float = param(unit="1/s", doc="yaw rate", positive=True)
-    alpha7: float = param(unit="1/s", doc="altitude", positive=True)
-    alpha8: float = param(unit="1/s", doc="vertical speed", positive=True)
-    outer_loop: OuterLoopGains = field(default_factory=OuterLoopGains)
-
-
-@dataclass(frozen=True)
-class PIDGains:
-    """PID, §3.3: U = (P + I/s + D N/(1 + N/s)) e for roll, pitch, yaw, altitude."""
-
-    P_phi: float = param(unit="N/rad", doc="roll P (U2 is a force)")
-    I_phi: float = param(unit="N/(rad·s)", doc="roll I")
-    D_phi: float = param(unit="N·s/rad", doc="roll D")
-    P_theta: float = param(unit="N/rad", doc="pitch P")
-    I_theta: float = param(unit="N/(rad·s)", doc="pitch I")
-    D_theta: float = param(unit="N·s/rad", doc="pitch D")
-    P_psi: float = param(unit="N·m/rad", doc="yaw P (U4 is a torque)")
-    I_psi: float = param(unit="N·m/(rad·s)", doc="yaw I")
-    D_psi: float = param(unit="N·m·s/rad", doc="yaw D")
-    P_z: float = param(unit="N/m", doc="altitude P")
-    I_z: float = param(unit="N/(m·s)", doc="altitude I")
-    D_z: float = param(unit="N·s/m", doc="altitude D")
-    N: float = param(unit="rad/s", doc="derivative filter coefficient", positive=True)
-    outer_loop: OuterLoopGains = field(default_factory=OuterLoopGains)
-
-
+OuterLoopGains = _gains_type(
+    "OuterLoopGains", OUTER_LOOP, "Position loop of eq 39–42 and the filter that differentiates φd, θd.",
+    extra=[("filter_omega_rad_s", float, dataclasses.field(default=30.0, metadata={
+                "unit": "rad/s", "doc": "natural frequency of the φd/θd command filter (not a parameter)"})),
+           ("max_tilt_rad", float, dataclasses.field(default=0.5, metadata={
+                "unit": "rad", "doc": "clamp on |φd| and |θd| (not a parameter)"}))])
+_OUTER = [("outer_loop", OuterLoopGains, dataclasses.field(default_factory=OuterLoopGains))]
+SMCGains = _gains_type("SMCGains", "smc", "Sliding mode, §3.1: surfaces S = K e + ė, boundary layers ε, margins σ.",
+                       _OUTER)
+BacksteppingGains = _gains_type("BacksteppingGains", "backstepping", "Backstepping, §3.2 eq 42: α1..α8 > 0.", _OUTER)
+PIDGains = _gains_type("PIDGains", "pid", "PID, §3.3: U = (P + I/s + D N/(1 + N/s)) e for roll, pitch, yaw, "
+                       "altitude.", _OUTER)
 GAINS_TYPES = {"smc": SMCGains, "backstepping": BacksteppingGains, "pid": PIDGains}
+
+
+def gains_from_params(controller: str, values: dict):
+    """The gains of ``controller`` from parameter values {MAVLink name: value} (the outer
+    loop's kp, kd default to the rows' defaults when absent)."""
+    outer = {p.key: values[p.name] for p in section_params(OUTER_LOOP) if p.name in values}
+    return GAINS_TYPES[controller](**{p.key: values[p.name] for p in section_params(controller)},
+                                   outer_loop=OuterLoopGains(**outer))
 
 
 def load_gains(controller: str, path: str | Path | None = None):
     """Load ``fc/gains/<controller>.yaml`` (or ``path``) into that controller's gains type."""
-    if controller not in GAINS_TYPES:
+    if controller not in CONTROLLERS:
         raise ConfigError(f"controller: unknown {controller!r} (choose from {', '.join(GAINS_TYPES)})")
     path = Path(path) if path is not None else GAINS_DIR / f"{controller}.yaml"
-    data = load_yaml_mapping(path)
-    named = data.pop("controller", controller)  # campaign best.yaml files name their controller
-    if named != controller:
-        raise ConfigError(f"{path}: controller: file is for {named!r}, not {controller!r}")
-    return from_mapping(GAINS_TYPES[controller], data, str(path))
+    return gains_from_params(controller, gains_file_to_params(controller, load_yaml_mapping(path), str(path)))
 
 
 def gains_to_mapping(gains) -> dict:
