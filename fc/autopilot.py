@@ -23,7 +23,8 @@ from pathlib import Path
 from pymavlink.dialects.v20 import common as mav
 
 from fc import executor
-from fc.control import ControlModel, kernel
+from fc import compiled_step as kernel
+from fc.control import ControlModel
 from fc.executor import hold_plan, land_plan, mission_plan, takeoff_plan
 from fc.flight import Flight, Outcome
 from fc.mission_server import MissionServer

@@ -1,7 +1,7 @@
 """One control period of the flight controller, pure: sample + reference → commands.
 
 The FC process and the in-process harness both call ``control_step``, so the two fly
-bit-identically given the same samples. It runs the compiled kernel (fc.control.kernel)
+bit-identically given the same samples. It runs the compiled step (fc.compiled_step)
 when numba is there and ``control_step_plain`` — the readable modules — otherwise, or
 when an input is not finite (the plain path reports the fault); the two give the same bits.
 """
@@ -12,7 +12,8 @@ from typing import NamedTuple
 
 import numpy as np
 
-from fc.control import Controller, ControlOutput, Reference, kernel, mix
+from fc import compiled_step as kernel
+from fc.control import Controller, ControlOutput, Reference, mix
 from fc.control.controller import Memory
 from fc.control.mixer import residual_speed
 from fc.control.types import State

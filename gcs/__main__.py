@@ -8,7 +8,6 @@
   report   compare finished flights or campaigns (Markdown table, overlaid figures)
   reproduce  the paper's comparison end to end (15 campaigns, robustness, tables, figures),
            or --check: re-fly the committed seed-0 best gains against the committed table
-  bench    measure the loop: in-process vs full system, campaign throughput, step costs
 """
 from __future__ import annotations
 
@@ -201,21 +200,6 @@ def cmd_reproduce(args) -> int:
     return 0
 
 
-def cmd_bench(args) -> int:
-    from gcs import bench, missionfile
-
-    mission = missionfile.load(args.mission)
-    try:
-        r = bench.run(mission, args.controller, args.repeat, args.campaign_missions, args.workers, Path(args.out))
-    except bench.BenchError as exc:
-        print(f"gcs: benchmark failed: {exc}", file=sys.stderr)
-        return 1
-    print(bench.table(r))
-    if args.json:
-        bench.write_json(r, Path(args.json))
-    return 0
-
-
 def main(argv=None) -> int:
     p = argparse.ArgumentParser(prog="python -m gcs", description=__doc__,
                                 formatter_class=argparse.RawDescriptionHelpFormatter)
@@ -276,15 +260,6 @@ def main(argv=None) -> int:
     s.add_argument("--check", action="store_true", help="only re-fly the committed seed-0 best gains and compare")
     s.add_argument("--results", default="results", help="the committed results (default results/)")
     s.set_defaults(func=cmd_reproduce)
-    s = sub.add_parser("bench", help="measure the lockstep loop: in-process vs full system, campaign throughput")
-    s.add_argument("--mission", default="missions/figure8.yaml")
-    s.add_argument("--controller", choices=CONTROLLERS, default="smc")
-    s.add_argument("--repeat", type=_positive_int, default=3)
-    s.add_argument("--campaign-missions", type=_positive_int, default=6, help="missions per worker (default 6)")
-    s.add_argument("--workers", type=_positive_int, help="parallel pairs (default: one per core)")
-    s.add_argument("--json", help="also write the figures as JSON")
-    s.add_argument("--out", default="runs/bench")
-    s.set_defaults(func=cmd_bench)
     args = p.parse_args(argv)
     try:
         return args.func(args)

@@ -2,7 +2,7 @@
 Siegwart 2005), on the eq 20 model. Frame: the paper's z-up world (no NED here).
 
 ``u1`` and ``u_channel`` are the law, written once: compiled, they are what the lockstep
-kernel (fc.control.kernel) flies; ``altitude``/``attitude`` are the Controller interface
+step (fc.compiled_step) flies; ``altitude``/``attitude`` are the Controller interface
 over them.
 """
 from __future__ import annotations

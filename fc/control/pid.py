@@ -28,7 +28,7 @@ INITIAL_MEMORY = (0.0, None) * 4
 def channel(P, I, D, N, e, integral, filt, dt):
     """(U, integral, filter) of one channel after one period; ``filt`` NaN: the first step
     (the filter starts at e, so there is no derivative kick). Written once: the compiled
-    kernel (fc.control.kernel) flies this text."""
+    step (fc.compiled_step) flies this text."""
     if math.isnan(filt):
         filt = e
     integral = integral + e * dt

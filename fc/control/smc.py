@@ -4,7 +4,7 @@ Errors e_i = x_i − x_id; surfaces S = K e + ė; switching U = −β sat(S/ε) 
 boundary layer of eq 30–31. Frame: the paper's z-up world (no NED here).
 
 ``u1`` and ``u_channel`` are the law, written once: compiled, they are what the lockstep
-kernel (fc.control.kernel) flies; ``altitude``/``attitude`` are the Controller interface
+step (fc.compiled_step) flies; ``altitude``/``attitude`` are the Controller interface
 over them.
 """
 from __future__ import annotations

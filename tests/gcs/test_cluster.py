@@ -135,6 +135,6 @@ def test_bad_scheduler_address_gets_one_line_and_nothing_is_lost(mission, refere
 
 
 def test_the_local_path_never_imports_dask():
-    code = ("import sys, gcs.__main__, gcs.campaign, gcs.bench; "
+    code = ("import sys, gcs.__main__, gcs.campaign; "
             "sys.exit(int(any(m.split('.')[0] in ('dask', 'distributed') for m in sys.modules)))")
     assert subprocess.run([sys.executable, "-c", code]).returncode == 0

@@ -20,7 +20,7 @@ LAWS = ("pid", "backstepping", "smc")
 FLY = """
 import sys
 import numpy as np
-from fc.control import kernel
+from fc import compiled_step as kernel
 from fc.param_store import ParamStore
 from gcs import missionfile
 from harness.closed_loop import fly_mission

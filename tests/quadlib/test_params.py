@@ -8,7 +8,7 @@ import dataclasses
 
 import pytest
 
-from fc.control import kernel
+from fc import compiled_step as kernel
 from fc.control.gains import GAINS_TYPES, OuterLoopGains, gains_from_params, load_gains
 from quadlib.config import ConfigError
 from quadlib.params import BY_NAME, CONTROLLERS, OUTER_LOOP, PARAMS, gains_file_to_params, section_params

@@ -1,4 +1,4 @@
-"""``gcs bench``: what the lockstep loop costs, measured against its own limit.
+"""``python -m harness.bench``: what the lockstep loop costs, measured against its own limit.
 
 1. the in-process loop (harness.fly_mission: same dynamics, same FC flight core, same
    rates, no sockets, no MAVLink) flying the mission;
@@ -7,9 +7,14 @@
 3. their ratio; 4. campaign throughput with 1 worker and with one per core;
 5. where a control step's time goes. Every figure is the median of the repetitions with
 min and max. The two flights must give bit-identical logs, or the benchmark fails.
+
+It lives in harness/, the one place that may see every process's internals (the step
+breakdown times the simulator's and the FC's own hot paths); it drives the full system
+as the ground station does, through gcs.
 """
 from __future__ import annotations
 
+import argparse
 import json
 import os
 import statistics
@@ -226,3 +231,39 @@ def table(r: dict) -> str:
 def write_json(r: dict, path: Path) -> None:
     Path(path).parent.mkdir(parents=True, exist_ok=True)
     Path(path).write_text(json.dumps(r, indent=2) + "\n")
+
+
+def main(argv=None) -> int:
+    from gcs import missionfile
+    from quadlib.config import ConfigError
+    from quadlib.params import CONTROLLERS
+
+    p = argparse.ArgumentParser(prog="python -m harness.bench", description=__doc__,
+                                formatter_class=argparse.RawDescriptionHelpFormatter)
+    p.add_argument("--mission", default="missions/figure8.yaml")
+    p.add_argument("--controller", choices=CONTROLLERS, default="smc")
+    p.add_argument("--repeat", type=int, default=3)
+    p.add_argument("--campaign-missions", type=int, default=6, help="missions per worker (default 6)")
+    p.add_argument("--workers", type=int, help="parallel pairs (default: one per core)")
+    p.add_argument("--json", help="also write the figures as JSON")
+    p.add_argument("--out", default="runs/bench")
+    args = p.parse_args(argv)
+    if args.repeat < 1 or args.campaign_missions < 1 or (args.workers is not None and args.workers < 1):
+        p.error("--repeat, --campaign-missions and --workers must be positive")
+    try:
+        mission = missionfile.load(args.mission)
+        r = run(mission, args.controller, args.repeat, args.campaign_missions, args.workers, Path(args.out))
+    except ConfigError as exc:
+        print(f"bench: {exc}", file=sys.stderr)
+        return 2
+    except BenchError as exc:
+        print(f"bench: benchmark failed: {exc}", file=sys.stderr)
+        return 1
+    print(table(r))
+    if args.json:
+        write_json(r, Path(args.json))
+    return 0
+
+
+if __name__ == "__main__":
+    sys.exit(main())

@@ -1,4 +1,4 @@
-"""``gcs bench`` at a tiny size: it runs end to end, prints its table, writes its JSON,
+"""``python -m harness.bench`` at a tiny size: it runs end to end, prints its table, writes its JSON,
 and holds the two flights bit-identical. No wall-clock assertion: speed is for reading."""
 from __future__ import annotations
 
@@ -13,7 +13,7 @@ def test_bench_runs_at_a_tiny_size(tmp_path):
     mission = tmp_path / "small8.yaml"
     mission.write_text(MISSION)
     out = tmp_path / "bench.json"
-    r = subprocess.run([sys.executable, "-m", "gcs", "bench", "--mission", str(mission), "--repeat", "1",
+    r = subprocess.run([sys.executable, "-m", "harness.bench", "--mission", str(mission), "--repeat", "1",
                         "--campaign-missions", "1", "--workers", "2", "--json", str(out), "--out", str(tmp_path / "b")],
                        capture_output=True, text=True, timeout=300)
     assert r.returncode == 0, r.stderr

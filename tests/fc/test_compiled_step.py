@@ -1,4 +1,4 @@
-"""GIVEN the compiled control step (fc.control.kernel) and the plain modules it transcribes
+"""GIVEN the compiled control step (fc.compiled_step) and the plain modules it transcribes
 THEN they give the same bits: on random states, references, memories and gains (tilts
 near the limits, saturated rotors, wrapped yaw), on whole figure-8 missions of all three
 laws, and on the fault path for non-finite input."""
