@@ -166,7 +166,7 @@ class LocalPool:
                     try:
                         s = w.fly(params, timeout_s)
                         break
-                    except (LinkError, RuntimeError, OSError, KeyError, ValueError) as exc:
+                    except (LinkError, RuntimeError, OSError) as exc:   # the pair's fault, not a bug here
                         if attempt == TRIAL_RETRIES:
                             errors.append(CampaignError(f"trial {key} failed {TRIAL_RETRIES + 1} times; last: {exc}"))
                             return

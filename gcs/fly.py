@@ -49,8 +49,12 @@ def fly(link: Link, mission: Mission, controller: str, gains: dict | None = None
     t0 = time.monotonic()
     report = link.fly_mission(timeout_s=timeout_s)
     wall = time.monotonic() - t0
-    data, meta = flightlog.read(report.log_path)
-    if meta["outcome"] in NOT_THE_GAINS:
+    try:   # the FC's own file: a pair that died mid-write leaves it missing or cut short
+        data, meta = flightlog.read(report.log_path)
+        outcome = meta["outcome"]
+    except (OSError, ValueError, KeyError, TypeError) as exc:
+        raise LinkError(f"the flight controller's log {report.log_path} cannot be read: {exc}") from None
+    if outcome in NOT_THE_GAINS:
         raise LinkError(f"flight aborted for a reason that is not the gains: {meta['outcome']}")
     idx = flightlog.log_indices(data)
     summary = {"controller": controller, "outcome": meta["outcome"], "completed": meta["outcome"] == "COMPLETED",
