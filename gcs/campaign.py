@@ -29,7 +29,7 @@ from gcs.missionfile import Mission
 from gcs.processes import Pair, claim_instance
 from gcs.pso import PSO, PSOConfig
 from quadlib import flightlog
-from quadlib.config import ConfigError, load_yaml_mapping
+from quadlib.config import ConfigError, load_yaml_mapping, number
 from quadlib.params import OUTER_LOOP, section_params
 from quadlib.simlink import f32
 
@@ -65,10 +65,9 @@ def load_bounds(controller: str, path: str | Path | None = None) -> Space:
         spec = by_key.get(key)
         if spec is None:
             raise ConfigError(f"{path}: {key}: not a {controller} gain (tunable: {', '.join(by_key)})")
-        if (not isinstance(value, list) or len(value) != 2
-                or not all(isinstance(v, (int, float)) and not isinstance(v, bool) for v in value)):
+        if not isinstance(value, list) or len(value) != 2:
             raise ConfigError(f"{path}: {key}: expected [lower, upper], got {value!r}")
-        a, b = float(value[0]), float(value[1])
+        a, b = (number(str(path), f"{key}[{i}]", v, signed=True) for i, v in enumerate(value))
         if not a < b:
             raise ConfigError(f"{path}: {key}: lower {a:g} must be below upper {b:g}")
         for v in (a, b):

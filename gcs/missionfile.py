@@ -13,7 +13,7 @@ from dataclasses import dataclass
 from pathlib import Path
 
 from quadlib import mission as M
-from quadlib.config import ConfigError, load_yaml_mapping, number, reject_unknown, require
+from quadlib.config import ConfigError, integer, load_yaml_mapping, number, read_text, reject_unknown, require
 
 SHAPES = ("figure8",)
 GLOBAL_REL_INT = M.FRAME_GLOBAL_REL_INT
@@ -92,6 +92,10 @@ def _load_yaml(path: Path) -> Mission:
     else:
         raise ConfigError(f"{src}: land: expected 'start' or [x_east, y_north], got {land!r}")
 
+    for key, (x, y) in (("start_m", start), ("land", land_xy), ("path", (abs(start[0]) + 2 * ax, abs(start[1]) + ay))):
+        if math.hypot(x, y) > M.MAX_RANGE_M:
+            raise ConfigError(f"{src}: {key}: reaches {math.hypot(x, y):.0f} m from home, over {M.MAX_RANGE_M:.0f} m")
+
     def at(x, y, z, command):
         lat_, lon_ = home.to_global(x, y)
         return M.Item(command, GLOBAL_REL_INT, x=int(round(lat_ * 1e7)), y=int(round(lon_ * 1e7)), z=z)
@@ -102,41 +106,78 @@ def _load_yaml(path: Path) -> Mission:
         s = 2 * math.pi * k / n
         items.append(at(cx + ax * math.cos(s), cy + ay * math.sin(2 * s), alt, M.NAV_WAYPOINT))
     items.append(at(*land_xy, 0.0, M.NAV_LAND))
+    for i, it in enumerate(items):
+        bad = M.validate_item(it, home)
+        if bad is not None:
+            raise ConfigError(f"{src}: item {i} ({it.name}): {bad[1]}")
     return Mission(items, home, start, src)
+
+
+def _home(src: str, key: str, lat, lon, alt) -> M.Home:
+    lat = number(src, f"{key}[0]", lat, signed=True)
+    lon = number(src, f"{key}[1]", lon, signed=True)
+    if not (-90 <= lat <= 90 and -180 <= lon <= 180):
+        raise ConfigError(f"{src}: {key}: latitude/longitude ({lat}, {lon}) out of range")
+    return M.Home(lat, lon, number(src, f"{key}[2]", alt, signed=True))
+
+
+def _item(src: str, key: str, frame, command, p, autocontinue) -> M.Item:
+    """One item from a file's float form (degrees in global frames), every field checked:
+    integers where MAVLink has integers, finite numbers, latitude and longitude in range."""
+    frame = integer(src, f"{key}.frame", frame, 0, 255)
+    command = integer(src, f"{key}.command", command, 0, 65535)
+    # params 1-4 may be NaN (MAVLink's "unset", e.g. yaw); x, y, z must be finite
+    p = [v if isinstance(v, float) and math.isnan(v) and n < 4 else number(src, f"{key}.param{n + 1}", v, signed=True)
+         for n, v in enumerate(p)]
+    x, y = p[4], p[5]
+    if frame in M.GLOBAL_FRAMES:
+        if not (-90 <= x <= 90 and -180 <= y <= 180):
+            raise ConfigError(f"{src}: {key}: latitude/longitude ({x}, {y}) out of range")
+        x, y = int(round(x * 1e7)), int(round(y * 1e7))
+        frame = {M.FRAME_GLOBAL: M.FRAME_GLOBAL_INT, M.FRAME_GLOBAL_REL: GLOBAL_REL_INT}.get(frame, frame)
+    return M.Item(command, frame, *p[:4], x, y, p[6], autocontinue)
 
 
 def _load_plan(path: Path) -> Mission:
     src = str(path)
     try:
-        plan = json.loads(path.read_text())
-        mission = plan["mission"]
-        home_lat, home_lon, home_alt = mission["plannedHomePosition"]
-        raw = mission["items"]
-    except OSError as exc:
-        raise ConfigError(f"{src}: cannot read file ({exc.strerror})") from None
-    except (ValueError, KeyError, TypeError) as exc:
-        raise ConfigError(f"{src}: not a QGroundControl plan ({type(exc).__name__}: {exc})") from None
-    home = M.Home(float(home_lat), float(home_lon), float(home_alt))
+        plan = json.loads(read_text(path))
+    except ValueError as exc:
+        if isinstance(exc, ConfigError):
+            raise
+        raise ConfigError(f"{src}: not JSON ({exc})") from None
+    if not isinstance(plan, dict) or not isinstance(plan.get("mission"), dict):
+        raise ConfigError(f"{src}: mission: missing (not a QGroundControl plan)")
+    mission = plan["mission"]
+    home = mission.get("plannedHomePosition")
+    if not isinstance(home, list) or len(home) != 3:
+        raise ConfigError(f"{src}: mission.plannedHomePosition: expected [latitude, longitude, altitude], got {home!r}")
+    home = _home(src, "mission.plannedHomePosition", *home)
+    raw = mission.get("items")
+    if not isinstance(raw, list):
+        raise ConfigError(f"{src}: mission.items: expected a list of items, got {raw!r}")
     items = []
     for i, it in enumerate(raw):
+        key = f"mission.items[{i}]"
+        if not isinstance(it, dict):
+            raise ConfigError(f"{src}: {key}: expected an item, got {it!r}")
         if it.get("type") != "SimpleItem":
-            raise ConfigError(f"{src}: mission.items[{i}]: only SimpleItem is supported, got {it.get('type')!r}")
-        p = [0.0 if v is None else float(v) for v in it["params"]]
-        frame = int(it["frame"])
-        x, y = p[4], p[5]
-        if frame in M.GLOBAL_FRAMES:
-            x, y = int(round(x * 1e7)), int(round(y * 1e7))
-            frame = {M.FRAME_GLOBAL: M.FRAME_GLOBAL_INT, M.FRAME_GLOBAL_REL: GLOBAL_REL_INT}.get(frame, frame)
-        items.append(M.Item(int(it["command"]), frame, *p[:4], x, y, p[6], int(bool(it.get("autoContinue", True)))))
+            raise ConfigError(f"{src}: {key}: only SimpleItem is supported, got {it.get('type')!r}")
+        params = it.get("params")
+        if not isinstance(params, list) or len(params) != 7:
+            raise ConfigError(f"{src}: {key}.params: expected a list of 7 numbers, got {params!r}")
+        auto = it.get("autoContinue", True)
+        if not isinstance(auto, bool):
+            raise ConfigError(f"{src}: {key}.autoContinue: expected true or false, got {auto!r}")
+        # QGroundControl writes null for an unset (NaN) parameter: 0 here, as before
+        p = [0.0 if v is None else v for v in params]
+        items.append(_item(src, key, it.get("frame"), it.get("command"), p, int(auto)))
     return Mission(items, home, _start_of(items, home), src)
 
 
 def _load_waypoints(path: Path) -> Mission:
     src = str(path)
-    try:
-        lines = path.read_text().splitlines()
-    except OSError as exc:
-        raise ConfigError(f"{src}: cannot read file ({exc.strerror})") from None
+    lines = read_text(path).splitlines()
     if not lines or not lines[0].startswith("QGC WPL 110"):
         raise ConfigError(f"{src}: line 1: expected the header 'QGC WPL 110'")
     rows = []
@@ -144,22 +185,19 @@ def _load_waypoints(path: Path) -> Mission:
         if not line.strip():
             continue
         f = line.split("\t") if "\t" in line else line.split()
+        if len(f) != 12:
+            raise ConfigError(f"{src}: line {n}: expected 12 fields, got {len(f)}")
         try:
-            if len(f) != 12:
-                raise ValueError(f"expected 12 fields, got {len(f)}")
-            rows.append((int(f[2]), int(f[3]), *map(float, f[4:11]), int(f[11])))
+            values = [float(v) for v in f]
         except ValueError as exc:
             raise ConfigError(f"{src}: line {n}: {exc}") from None
+        rows.append((n, values))
     if not rows:
         raise ConfigError(f"{src}: no items after the header")
-    home_row = rows[0]  # QGC and ArduPilot convention: line 2 is the home position
-    home = M.Home(home_row[6], home_row[7], home_row[8])
-    items = []
-    for frame, cmd, p1, p2, p3, p4, x, y, z, ac in rows[1:]:
-        if frame in M.GLOBAL_FRAMES:
-            x, y = int(round(x * 1e7)), int(round(y * 1e7))
-            frame = {M.FRAME_GLOBAL: M.FRAME_GLOBAL_INT, M.FRAME_GLOBAL_REL: GLOBAL_REL_INT}.get(frame, frame)
-        items.append(M.Item(cmd, frame, p1, p2, p3, p4, x, y, z, ac))
+    n, h = rows[0]  # QGC and ArduPilot convention: line 2 is the home position
+    home = _home(src, f"line {n}", h[8], h[9], h[10])
+    items = [_item(src, f"line {n}", v[2], v[3], v[4:11], integer(src, f"line {n}.autocontinue", v[11], 0, 1))
+             for n, v in rows[1:]]
     return Mission(items, home, _start_of(items, home), src)
 
 

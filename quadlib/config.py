@@ -16,13 +16,21 @@ class ConfigError(ValueError):
     """A parameter file is unreadable or holds a bad value; the message names file and key."""
 
 
+def read_text(path: str | Path) -> str:
+    """A text file's contents; ConfigError if it cannot be read or is not UTF-8 text."""
+    path = Path(path)
+    try:
+        return path.read_text(encoding="utf-8")
+    except OSError as exc:
+        raise ConfigError(f"{path}: cannot read file ({exc.strerror or exc})") from None
+    except UnicodeDecodeError as exc:
+        raise ConfigError(f"{path}: not a text file (byte {exc.start} is not UTF-8)") from None
+
+
 def load_yaml_mapping(path: str | Path) -> dict[str, Any]:
     """Read a YAML file whose top level must be a mapping."""
     path = Path(path)
-    try:
-        text = path.read_text()
-    except OSError as exc:
-        raise ConfigError(f"{path}: cannot read file ({exc.strerror})") from None
+    text = read_text(path)
     try:
         data = yaml.safe_load(text)
     except yaml.YAMLError as exc:
@@ -41,7 +49,10 @@ def number(source: str, key: str, value: Any, *, signed: bool = False, positive:
     """Check one numeric entry: finite, and non-negative unless ``signed``, > 0 if ``positive``."""
     if isinstance(value, bool) or not isinstance(value, (int, float)):
         raise ConfigError(f"{source}: {key}: expected a number, got {value!r}")
-    value = float(value)
+    try:
+        value = float(value)
+    except OverflowError:   # an integer beyond any float
+        raise ConfigError(f"{source}: {key}: must be finite, got an integer of {len(str(value))} digits") from None
     if not math.isfinite(value):
         raise ConfigError(f"{source}: {key}: must be finite, got {value!r}")
     if not signed and value < 0:
@@ -49,6 +60,16 @@ def number(source: str, key: str, value: Any, *, signed: bool = False, positive:
     if positive and value <= 0:
         raise ConfigError(f"{source}: {key}: must be greater than zero, got {value!r}")
     return value
+
+
+def integer(source: str, key: str, value: Any, lo: int, hi: int) -> int:
+    """Check one integer entry in [lo, hi] (a float with an integral value is accepted)."""
+    if isinstance(value, bool) or not isinstance(value, (int, float)) or (
+            isinstance(value, float) and not (math.isfinite(value) and value == int(value))):
+        raise ConfigError(f"{source}: {key}: expected an integer, got {value!r}")
+    if not lo <= value <= hi:
+        raise ConfigError(f"{source}: {key}: {int(value)} is outside [{lo}, {hi}]")
+    return int(value)
 
 
 def vector3(source: str, key: str, value: Any) -> tuple[float, float, float]:
@@ -60,7 +81,7 @@ def vector3(source: str, key: str, value: Any) -> tuple[float, float, float]:
 
 def reject_unknown(source: str, data: Mapping[str, Any], known: Iterable[str]) -> None:
     """Refuse keys the loader does not know: a typo must not silently become a default."""
-    unknown = sorted(set(data) - set(known))
+    unknown = sorted(set(data) - set(known), key=str)
     if unknown:
         raise ConfigError(f"{source}: {unknown[0]}: unknown key (known keys: {', '.join(sorted(known))})")
 
