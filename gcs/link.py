@@ -18,6 +18,7 @@ from quadlib.params import BY_NAME
 
 MISSION_TIMEOUT_S = 1.5
 MISSION_RETRIES = 5
+FC_SILENCE_S = 3.0   # no HEARTBEAT for this long (it beats at 1 Hz): the flight controller is dead or hung
 AUTO_MISSION = (4 << 16) | (4 << 24)
 
 
@@ -42,25 +43,39 @@ class Link:
         self._last_hb_sent = 0.0
         self.quiet = False   # True: send no heartbeats (to play a lost ground station)
         self._healthy_at = -1e9
+        self.heartbeat_at = None   # monotonic time of the FC's last HEARTBEAT
+        self._listened_at = 0.0    # when recv last returned
         hb = self.wait(lambda m: m.get_type() == "HEARTBEAT" and m.autopilot != mav.MAV_AUTOPILOT_INVALID
                        and m.get_srcComponent() == mav.MAV_COMP_ID_AUTOPILOT1, timeout_s)
         if hb is None:
             raise LinkError(f"no flight-controller heartbeat on {url} within {timeout_s:g} s")
         self.target = (hb.get_srcSystem(), hb.get_srcComponent())
         self.heartbeat = hb
+        self.heartbeat_at = time.monotonic()
 
     def close(self) -> None:
         self.conn.close()
 
     # -- receiving ------------------------------------------------------------------
     def recv(self, timeout_s: float):
+        """The next message, or None after ``timeout_s``; LinkError once the flight controller
+        has sent no HEARTBEAT for FC_SILENCE_S (it died or hangs), whatever is being waited for."""
+        start = time.monotonic()
+        if self.heartbeat_at is not None and start - self._listened_at > 0.5:
+            self.heartbeat_at = start   # we were not listening: silence counts from now on
         msg = self.conn.recv_match(blocking=True, timeout=timeout_s)
+        self._listened_at = now = time.monotonic()
+        if (self.heartbeat_at is not None and now - self.heartbeat_at > FC_SILENCE_S
+                and not (msg is not None and msg.get_type() == "HEARTBEAT")):
+            raise LinkError(f"the flight controller on {self.url} went silent (no HEARTBEAT for "
+                            f"{now - self.heartbeat_at:.1f} s): it died or hangs")
         if msg is None:
             return None
         if msg.get_type() == "STATUSTEXT":
             self._on_text(msg)
         elif msg.get_type() == "HEARTBEAT" and msg.get_srcComponent() == mav.MAV_COMP_ID_AUTOPILOT1:
             self.heartbeat = msg
+            self.heartbeat_at = time.monotonic()
         elif msg.get_type() == "SYS_STATUS":
             self._healthy_at = (time.monotonic() if msg.onboard_control_sensors_health
                                 & mav.MAV_SYS_STATUS_SENSOR_3D_GYRO else -1e9)
