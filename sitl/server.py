@@ -161,9 +161,8 @@ class LockstepServer:
         datagram to the Python path (nothing has changed then)."""
         v, (n, h) = self.vehicle, self._steps
         k, wind = v.kernel_constants
-        code, size = kernel.lockstep_step(data, self.t_us, self.period_us, v.body.omega_max, v.body.tau_motor_s <= 0.0,
-                                          v.x, k, wind, h, n, self._tx, self.mav.seq, self.mav.srcSystem,
-                                          self.mav.srcComponent)
+        code, size = kernel.lockstep_step(data, self.t_us, self.period_us, v.x, k, wind, h, n, self._tx,
+                                          self.mav.seq, self.mav.srcSystem, self.mav.srcComponent)
         if code == kernel.DUPLICATE:
             self.peer = addr
             self.counts["duplicate"] += 1

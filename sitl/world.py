@@ -30,7 +30,7 @@ class Contact(enum.Enum):
 @dataclass
 class SimVehicle:
     """The true vehicle. ``x`` is the 17-state vector of sitl.dynamics, a float64 array,
-    advanced by the compiled RK4 step (sitl.kernel: the same bits as dynamics.rk4_step)."""
+    advanced by the compiled RK4 step of sitl.dynamics (through sitl.kernel)."""
 
     params: VehicleParams
     start_position_m: tuple = (0.0, 0.0, 0.0)
@@ -46,7 +46,7 @@ class SimVehicle:
         if not (self.physics_hz > 0 and math.isfinite(self.physics_hz)):
             raise ValueError(f"physics rate must be a positive number of Hz, got {self.physics_hz!r}")
         self.body = RigidBody.from_params(self.params)
-        self._k = kernel.body_constants(self.body)
+        self._consts = kernel.body_constants(self.body)
         dist = self.params.disturbances
         self._wind_world = frames.pos_ned_to_enu(*dist.wind_ned_m_s)
         self._still_air = np.array(self._wind_world, dtype=float)
@@ -79,7 +79,7 @@ class SimVehicle:
     @property
     def kernel_constants(self) -> tuple[np.ndarray, np.ndarray]:
         """(body constants, still-air wind) as sitl.kernel takes them."""
-        return self._k, self._still_air
+        return self._consts, self._still_air
 
     @property
     def in_still_air_flight(self) -> bool:
@@ -98,7 +98,7 @@ class SimVehicle:
                 return
             if self.in_still_air_flight:
                 # still air, in flight: the steps run in one compiled loop (the same rk4_step calls)
-                n -= kernel.rk4_steps(self.x, cmd, h, self._k, self._still_air, n)
+                n -= kernel.rk4_steps(self.x, cmd, h, self._consts, self._still_air, n)
                 if self.x[2] < 0.0:
                     self._touch_ground()
                 continue
@@ -115,7 +115,7 @@ class SimVehicle:
                     a = math.exp(-h / self.body.tau_motor_s)
                     self.x[13:17] = cmd + (self.x[13:17] - cmd) * a
                 return
-        kernel.rk4_step(self.x, cmd, h, self._k, wind)
+        kernel.rk4_step(self.x, cmd, h, self._consts, wind)
         if self.x[2] < 0.0:
             self._touch_ground()
 
