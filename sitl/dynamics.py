@@ -223,7 +223,8 @@ def force_minus_coriolis(consts, tau, u, v, w, p, q, r):
     hy = consts[I + 3] * p + consts[I + 4] * q + consts[I + 5] * r
     hz = consts[I + 6] * p + consts[I + 7] * q + consts[I + 8] * r
     fx, fy, fz, K, M, N = tau
-    # ω × (ω × r_g) and ω × (I_o ω) spelled out: this order of the sums is the recorded bits
+    # ω × (ω × r_g) and ω × (I_o ω) spelled out, not by cross(): the committed results' bits
+    # depend on this order of the sums
     return (fx - m * (wvx + q * wrz - r * wry),
             fy - m * (wvy + r * wrx - p * wrz),
             fz - m * (wvz + p * wry - q * wrx),
