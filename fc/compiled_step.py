@@ -17,11 +17,13 @@ from collections import namedtuple
 
 import numpy as np
 
-from fc.control import backstepping, mixer, outer, pid, smc
+from fc import vehicle_state
+from fc.control import backstepping, mixer, outer, pid, smc, types
 from fc.control.gains import GAINS_TYPES
 from fc.control.types import wrap_pi
 from fc.vehicle_state import state_x
-from quadlib.jit import COMPILED, njit
+from quadlib import frames
+from quadlib.jit import COMPILED, cache_follows, njit
 from quadlib.params import CONTROLLERS
 
 # law ids: CTRL_TYPE's numbering (quadlib.params.CONTROLLERS), as floats in the consts array
@@ -167,3 +169,6 @@ def warm_up() -> None:
             inp = np.zeros(N_IN)
             inp[Q] = 1.0
             step(k, inp, np.zeros(N_OUT))
+
+
+cache_follows(__name__, backstepping, mixer, outer, pid, smc, types, vehicle_state, frames)   # the compiled functions here inline these modules' code

@@ -4,7 +4,7 @@ from __future__ import annotations
 
 from fc.control.types import State
 from quadlib import frames
-from quadlib.jit import njit
+from quadlib.jit import cache_follows, njit
 from quadlib.simlink import VehicleSample
 
 
@@ -22,3 +22,6 @@ def state_x(n, e, d, vn, ve, vd, qw, qx, qy, qz, p_frd, q_frd, r_frd):
 
 def control_state(s: VehicleSample, Omega_rad_s: float = 0.0) -> State:
     return State(x=state_x(*s.pos_ned_m, *s.vel_ned_m_s, *s.q_ned_frd, *s.rates_frd_rad_s), Omega_rad_s=Omega_rad_s)
+
+
+cache_follows(__name__, frames)   # the compiled functions here inline these modules' code

@@ -121,10 +121,10 @@ class Worker:
     def fly(self, params: dict, timeout_s: float, keep_data: bool = False):
         """One trial: its summary (indices, outcome, gains flown), or with ``keep_data``
         (summary, log array, log metadata). The FC's log file is removed either way."""
-        if self.pair is None or not self.pair.alive():
-            self.stop()
-            self.start()
         try:
+            if self.pair is None or self.link is None or not self.pair.alive():
+                self.stop()
+                self.start()
             summary, data = flying.fly(self.link, self.mission, self.controller, params, timeout_s=timeout_s,
                                        upload=not self.uploaded)
         except BaseException:

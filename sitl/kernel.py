@@ -9,15 +9,12 @@ runs as plain Python and gives the same bits.
 """
 from __future__ import annotations
 
-import hashlib
 import math
-import os
-from pathlib import Path
 
 import numpy as np
 
 from quadlib import wire
-from quadlib.jit import njit
+from quadlib.jit import cache_follows, njit
 from sitl import dynamics
 from sitl.dynamics import N_CONSTANTS, N_STATE, Slot, body_constants, rotation, to_world
 from sitl.dynamics import rk4_step_in_place as rk4_step
@@ -95,33 +92,7 @@ def lockstep_step(rx, t_us, period_us, x, consts, wind, h, n, tx, seq, sysid, co
     return STEPPED, wire.put_state(tx, t_us + period_us, vals, _QUALITY_OK, _IN_AIR, seq, sysid, compid)
 
 
-def _drop_caches_older_than_what_they_inline() -> None:
-    """numba trusts a cached function while the file it is written in is unchanged (a
-    documented limit of its cache), but these kernels inline sitl.dynamics and quadlib.wire:
-    without this an edit of the model would keep flying the cached old one. A digest of
-    those files sits beside the cache; when it differs the kernels' entries are dropped
-    (Dispatcher.recompile with nothing loaded yet), so the next call compiles afresh."""
-    kernels = (rk4_steps, state_sample, lockstep_step)
-    if not all(hasattr(k, "recompile") for k in kernels):   # plain Python: nothing cached
-        return
-    digest = hashlib.sha256(b"".join(Path(m.__file__).read_bytes() for m in (dynamics, wire))).hexdigest()
-    stamp = Path(rk4_steps.stats.cache_path) / "kernel.inlined-sources.sha256"
-    try:
-        if stamp.read_text() == digest:
-            return
-    except OSError:
-        pass
-    for k in kernels:
-        k.recompile()
-    try:
-        tmp = stamp.with_suffix(f".{os.getpid()}.tmp")
-        tmp.write_text(digest)
-        tmp.replace(stamp)
-    except OSError:     # a read-only cache: the kernels compile on every start, still right
-        pass
-
-
-_drop_caches_older_than_what_they_inline()
+cache_follows(__name__, dynamics, wire)   # these kernels inline the model and the MAVLink frames' code
 
 
 def warm_up() -> None:

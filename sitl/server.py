@@ -102,7 +102,10 @@ class LockstepServer:
         if self.opt.speedup <= 0:
             return
         now = time.monotonic()
-        if self._wall0 is None:
+        period_wall = self.period_us * 1e-6 / self.opt.speedup
+        if self._wall0 is None or self._wall0 + self.t_us * 1e-6 / self.opt.speedup < now - period_wall:
+            # the first state, or time stood still (no flight: the FC does not answer while
+            # disarmed; or a peer slower than the pace): pace from here, never catch up
             self._wall0 = now - self.t_us * 1e-6 / self.opt.speedup
         delay = self._wall0 + self.t_us * 1e-6 / self.opt.speedup - now
         if delay > 0:

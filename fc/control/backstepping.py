@@ -9,10 +9,11 @@ from __future__ import annotations
 
 import math
 
+from fc.control import types
 from fc.control.gains import BacksteppingGains
 from fc.control.model import ControlModel
 from fc.control.types import AttitudeRef, State, fmax, wrap_pi
-from quadlib.jit import njit
+from quadlib.jit import cache_follows, njit
 
 INITIAL_MEMORY = None  # memoryless
 
@@ -56,3 +57,6 @@ def attitude(state: State, ref: AttitudeRef, gains: BacksteppingGains, model: Co
     U4 = u_channel(wrap_pi(psid - x[4]), x[5], psid_dot, psid_ddot, md.a5 * x[1] * x[3], 0.0,
                    g.alpha5, g.alpha6, md.b3)
     return (U2, U3, U4), memory
+
+
+cache_follows(__name__, types)   # the compiled functions here inline these modules' code

@@ -12,9 +12,10 @@ from __future__ import annotations
 
 import math
 
+from fc.control import types
 from fc.control.model import ControlModel
 from fc.control.types import fmax, fmin
-from quadlib.jit import njit
+from quadlib.jit import cache_follows, njit
 
 
 @njit(cache=True)
@@ -84,3 +85,6 @@ def residual_speed(commands, model: ControlModel) -> float:
     """Ω = Ω2 + Ω4 − Ω1 − Ω3 (eq 23) of normalised commands, rad/s."""
     c1, c2, c3, c4 = commands
     return model.omega_max * (c2 + c4 - c1 - c3)
+
+
+cache_follows(__name__, types)   # the compiled functions here inline these modules' code

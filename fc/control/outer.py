@@ -18,10 +18,11 @@ import math
 import numpy as np
 from scipy.linalg import expm
 
+from fc.control import types
 from fc.control.gains import OuterLoopGains
 from fc.control.model import ControlModel
 from fc.control.types import Reference, State, fmax, fmin
-from quadlib.jit import njit
+from quadlib.jit import cache_follows, njit
 
 # The divisor m/U1 of eq 41 is taken with U1 at least half the weight, so a momentary
 # thrust dip (SMC's U1 can reach zero above the reference) cannot ask for a huge tilt.
@@ -74,3 +75,6 @@ def desired_tilt(state: State, ref: Reference, U1: float, gains: OuterLoopGains,
     x, p, v, a = state.x, ref.pos_m, ref.vel_m_s, ref.acc_m_s2
     return tilt(x[8], x[9], x[10], x[11], x[4], p[0], v[0], a[0], p[1], v[1], a[1], U1, gains.kp, gains.kd,
                 gains.max_tilt_rad, model.m, model.g)
+
+
+cache_follows(__name__, types)   # the compiled functions here inline these modules' code

@@ -15,10 +15,11 @@ from __future__ import annotations
 
 import math
 
+from fc.control import types
 from fc.control.gains import PIDGains
 from fc.control.model import ControlModel
 from fc.control.types import AttitudeRef, State, fmax, wrap_pi
-from quadlib.jit import njit
+from quadlib.jit import cache_follows, njit
 
 
 INITIAL_MEMORY = (0.0, None) * 4
@@ -65,3 +66,6 @@ def attitude(state: State, ref: AttitudeRef, gains: PIDGains, model: ControlMode
     U3, i3, f3 = channel(g.P_theta, g.I_theta, g.D_theta, g.N, e3, memory[4], _nan(memory[5]), dt)
     U4, i5, f5 = channel(g.P_psi, g.I_psi, g.D_psi, g.N, e5, memory[6], _nan(memory[7]), dt)
     return (U2, U3, U4), (memory[0], memory[1], i1, f1, i3, f3, i5, f5)
+
+
+cache_follows(__name__, types)   # the compiled functions here inline these modules' code

@@ -11,10 +11,11 @@ from __future__ import annotations
 
 import math
 
+from fc.control import types
 from fc.control.gains import SMCGains
 from fc.control.model import ControlModel
 from fc.control.types import AttitudeRef, State, fmax, wrap_pi
-from quadlib.jit import njit
+from quadlib.jit import cache_follows, njit
 
 INITIAL_MEMORY = None  # memoryless
 
@@ -72,3 +73,6 @@ def attitude(state: State, ref: AttitudeRef, gains: SMCGains, model: ControlMode
     U4 = u_channel(wrap_pi(x[4] - psid), x[5] - psid_dot, md.a5 * x[1] * x[3], 0.0, psid_ddot,
                    g.K3, g.eps3, g.sigma3, md.b3)
     return (U2, U3, U4), memory
+
+
+cache_follows(__name__, types)   # the compiled functions here inline these modules' code
