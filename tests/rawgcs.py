@@ -13,7 +13,6 @@ collect STATUSTEXT (chunks reassembled) and NAMED_VALUE_FLOAT.
 """
 from __future__ import annotations
 
-import math
 import struct
 import threading
 import time
@@ -286,7 +285,3 @@ class RawGCS:
             out.append(self.expect(kind, lambda m: m.seq == seq, timeout_s, f"seq {seq}"))
         self.send("mission_ack", *self.target, mav.MAV_MISSION_ACCEPTED, mav.MAV_MISSION_TYPE_MISSION)
         return out
-
-
-def wrap_pi(a: float) -> float:
-    return math.remainder(a, 2 * math.pi)

@@ -1,5 +1,5 @@
-"""GIVEN a real sitl + fc pair (simulator paced at 10x real time, so a hover lasts while a
-test looks at it) WHEN a raw-pymavlink ground station (tests.rawgcs, not the project's own
+"""GIVEN a real sitl + fc pair (simulator paced at 10x real time, so a hover a test waits on
+piles up little simulated time, log or FS_TIME_MAX) WHEN a raw-pymavlink ground station (tests.rawgcs, not the project's own
 client) sends the README's commands and mode changes THEN each is acknowledged and does
 what PX4 does: takeoff climbs to the commanded altitude, land descends and disarms on
 touchdown, modes show in the HEARTBEAT's PX4 custom_mode, force-arm needs no mission,
@@ -143,7 +143,7 @@ def test_nav_land_command_descends_at_mis_land_spd_and_disarms_on_touchdown(gcs)
     x, y, z, vzd = (data[:, COL[c]] for c in ("x_m", "y_m", "z_m", "vzd_m_s"))
     assert abs(z[-1]) < 0.01 and np.max(z) > 0.97                      # from 1 m down to the ground
     assert math.hypot(x[-1] - 3.0, y[-1] - 0.0) < 0.02                 # where it hovered (ENU 3, 0)
-    assert np.min(vzd) == pytest.approx(-0.4, abs=1e-12)              # MIS_LAND_SPD, its default 0.4 m/s
+    assert np.min(vzd) == -f32(0.4)             # MIS_LAND_SPD: its default 0.4 m/s, a float32 parameter
     pos = gcs.request(mav.MAVLINK_MSG_ID_LOCAL_POSITION_NED, "LOCAL_POSITION_NED")
     assert abs(pos.z) < 0.01
 
