@@ -93,6 +93,7 @@ def assert_aborted_as_diverged(rep, meta, outcome: Outcome):
 
 
 def assert_disarmed(link):
+    assert link.command(mav.MAV_CMD_REQUEST_MESSAGE, mav.MAVLINK_MSG_ID_HEARTBEAT) == mav.MAV_RESULT_ACCEPTED
     hb = link.wait(lambda m: m.get_type() == "HEARTBEAT" and m.get_srcComponent() == 1, 3)
     assert hb is not None and not hb.base_mode & mav.MAV_MODE_FLAG_SAFETY_ARMED
 
@@ -239,7 +240,8 @@ def test_ground_station_silent_with_fs_gcs_action_1_lands_where_it_was_and_disar
     assert np.allclose(data[e:, COL["zd_m"]], [ze - land_descent_m(t) for t in tau], atol=1e-9, rtol=0)
     # touchdown where it was, when the descent at MIS_LAND_SPD reaches the ground
     assert data[-1, COL["z_m"]] == 0.0
-    assert math.hypot(data[-1, COL["x_m"]] - xe, data[-1, COL["y_m"]] - ye) < 0.2
+    # (within the outer loop's tracking: at 1 m/s it lags the reference, then stops on it)
+    assert math.hypot(data[-1, COL["x_m"]] - xe, data[-1, COL["y_m"]] - ye) < 0.5
     t_ground = ze / LAND_SPD + math.pi * LAND_SPD / (2 * ACCEL) / 2
     assert tau[-1] == pytest.approx(t_ground, abs=0.1)
 

@@ -1,6 +1,8 @@
 """GIVEN a real Dask scheduler and two worker processes on loopback WHEN a campaign runs on
 them with --scheduler THEN it equals the local campaign bit for bit, survives a worker
-killed mid-campaign, and a bad scheduler address gets one line and loses nothing."""
+killed mid-campaign, a worker running other quadtune code refuses the trial, and a bad
+scheduler address gets one line after the README's 10 s and loses nothing. Dask is in the
+test extra: without it these tests fail, they are not skipped."""
 from __future__ import annotations
 
 import filecmp
@@ -10,12 +12,15 @@ import socket
 import subprocess
 import sys
 import time
+from pathlib import Path
 
+import distributed
 import pytest
 
-distributed = pytest.importorskip("distributed")
+from tests.gcs.campaigns import children, result, trials, tune, wait_for_trials
+from tests.paths import FIGURE8, ROOT
 
-from tests.gcs.campaigns import children, result, trials, tune, wait_for_trials  # noqa: E402
+CONNECT_PROMISE_S = 10.0      # README: "a scheduler that cannot be reached within 10 s gets ..."
 
 
 def _free_port() -> int:
@@ -28,6 +33,7 @@ class Cluster:
     """``dask scheduler`` and ``dask worker`` processes (no nanny: a killed worker stays dead)."""
 
     def __init__(self, cwd, workers: int = 2):
+        """Processes run in ``cwd``, so ``python -m`` imports a quadtune found there first."""
         self.address = f"tcp://127.0.0.1:{_free_port()}"
         port = self.address.rsplit(":", 1)[1]
         quiet = dict(cwd=cwd, stdout=subprocess.DEVNULL, stderr=subprocess.DEVNULL)
@@ -105,7 +111,7 @@ def test_identical_trials_are_each_flown_and_a_trial_that_keeps_failing_stops_wi
     from gcs import cluster as dask_cluster
     from gcs import missionfile
 
-    pool = dask_cluster.DaskPool(cluster.address, "pid", missionfile.load("missions/figure8.yaml"))
+    pool = dask_cluster.DaskPool(cluster.address, "pid", missionfile.load(FIGURE8))
     try:
         twins = []
         pool.fly([((0, 0), {}), ((0, 1), {})], 60.0, lambda k, s: twins.append(s))
@@ -119,18 +125,54 @@ def test_identical_trials_are_each_flown_and_a_trial_that_keeps_failing_stops_wi
         pool.close()
 
 
+def other_checkout(path: Path) -> Path:
+    """A copy of this checkout's packages with one comment more: other code, same behaviour."""
+    for pkg in ("quadlib", "sitl", "fc", "gcs", "harness"):
+        shutil.copytree(ROOT / pkg, path / pkg, ignore=shutil.ignore_patterns("__pycache__", "*.nbi", "*.nbc"))
+    with (path / "gcs" / "cluster.py").open("a") as f:
+        f.write("# another build of quadtune\n")
+    return path
+
+
+def test_a_worker_running_other_code_refuses_the_trial_and_nothing_flies(tmp_path):
+    from gcs import cluster as dask_cluster
+    from gcs import missionfile
+
+    c = Cluster(other_checkout(tmp_path / "other"), workers=1)
+    try:
+        pool = dask_cluster.DaskPool(c.address, "pid", missionfile.load(FIGURE8))
+        landed = []
+        try:
+            with pytest.raises(dask_cluster.CampaignError,
+                               match=r"trial \(0, 0\) failed on the cluster after retries; last: CampaignError: "
+                                     r"this Dask worker runs different quadtune code from the client"):
+                pool.fly([((0, 0), {})], 60.0, lambda k, s: landed.append(k))
+        finally:
+            pool.close()
+        assert landed == []
+        assert children(c.workers[0].pid, "fc") == [] and children(c.workers[0].pid, "sitl") == []
+    finally:
+        c.close()
+
+
 def test_bad_scheduler_address_gets_one_line_and_nothing_is_lost(mission, reference, tmp_path):
     out = tmp_path / "kept"
     shutil.copytree(reference, out)
     before = {p.name: p.read_bytes() for p in out.iterdir() if p.is_file()}
+    # what the same command spends before it tries to connect: the interpreter and its imports
+    t0 = time.monotonic()
+    subprocess.run([sys.executable, "-c", "import gcs.__main__, gcs.campaign, gcs.cluster, distributed"], check=True)
+    start_up = time.monotonic() - t0
     t0 = time.monotonic()
     r = subprocess.run([sys.executable, "-m", "gcs", "tune", "--controller", "pid", "--particles", "3",
                         "--iterations", "3", "--seed", "7", "--mission", str(mission), "--out", str(out),
                         "--resume", "--scheduler", f"tcp://127.0.0.1:{_free_port()}"],
                        capture_output=True, text=True, timeout=120)
+    waited = time.monotonic() - t0 - start_up
     assert r.returncode == 1
     assert r.stderr.startswith("gcs: cannot reach the Dask scheduler at tcp://127.0.0.1:") and r.stderr.count("\n") == 1
-    assert time.monotonic() - t0 < 60
+    # it gives up within the 10 s (and 2 s for the start-up measured beside it to vary)
+    assert waited <= CONNECT_PROMISE_S + 2.0, f"gave up after {waited:.1f} s of trying"
     assert {p.name: p.read_bytes() for p in out.iterdir() if p.is_file()} == before
 
 

@@ -114,23 +114,26 @@ def test_physics_hz_sets_the_rk4_step(coarse, fine):
 
 
 def test_resend_ms_is_the_silence_after_which_the_state_is_sent_again(coarse):
+    """Five re-sends to a peer that stays silent after its reset command: they cannot all
+    have come sooner than five --resend-ms after that command (the default, 10 ms, would
+    bring them within 50 ms). A late reader only makes the span longer."""
+    resends = 5
     peer = Peer(coarse)
     codec = mavlink.MAVLink(None)
-    arrivals = []
+    got, t_last = 0, None
     try:
-        first = peer.reset_sim()
+        t_command = time.monotonic()
+        first = peer.reset_sim()           # the reset's own t = 0 state
         peer.sock.settimeout(0.05)
-        end = time.monotonic() + 1.0
-        while time.monotonic() < end:      # say nothing, note when each state comes
+        deadline = time.monotonic() + 20
+        while got < resends and time.monotonic() < deadline:      # say nothing, count what comes
             try:
                 data, _ = peer.sock.recvfrom(65536)
             except socket.timeout:
                 continue
-            if any(m.get_type() == "ODOMETRY" for m in codec.parse_buffer(data) or []):
-                arrivals.append(time.monotonic())
+            if any(m.get_type() == "ODOMETRY" and m.time_usec == 0 for m in codec.parse_buffer(data) or []):
+                got, t_last = got + 1, time.monotonic()
     finally:
         peer.close()
-    assert first.time_usec == 0
-    gaps = np.diff(arrivals)
-    assert len(gaps) >= 3                                  # it does re-send while we are silent
-    assert gaps.min() >= RESEND_MS / 1000 - 1e-3           # and never before --resend-ms (the default is 10)
+    assert first.time_usec == 0 and got == resends       # it does re-send while we are silent
+    assert t_last - t_command >= resends * RESEND_MS / 1000
