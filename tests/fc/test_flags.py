@@ -8,6 +8,7 @@ heavier than the true vehicle is the closed form (m_model − m_true) g / P_z wi
 of the --gains file. One pair, one flight, for the whole module."""
 from __future__ import annotations
 
+import json
 import math
 import socket
 import time
@@ -128,9 +129,11 @@ def test_log_dir_gets_each_flight_in_an_instance_folder(flown):
     assert path.stem == "flight-0001"
 
 
-def test_log_dir_gets_each_flight_as_a_csv_log_with_17_significant_digits(flown):
-    """README: 'Each flight writes a CSV log ... to LOG_DIR/instanceI/flight-NNNN.csv'."""
-    csv = flown["logs"] / f"instance{flown['instance']}" / "flight-0001.csv"
-    assert csv.exists(), f"no {csv.name}; the folder holds {sorted(p.name for p in csv.parent.iterdir())}"
-    data, _ = flightlog.read(csv)
-    assert np.array_equal(data, flown["data"])
+def test_log_dir_gets_each_flight_as_npy_with_its_json_metadata(flown):
+    """README: 'Each flight writes its log ... to LOG_DIR/instanceI/flight-NNNN.npy with its
+    metadata in flight-NNNN.json beside it' (float64, as flown)."""
+    folder = flown["logs"] / f"instance{flown['instance']}"
+    assert sorted(p.name for p in folder.iterdir()) == ["flight-0001.json", "flight-0001.npy"]
+    data = np.load(folder / "flight-0001.npy")
+    assert data.dtype == np.float64 and np.array_equal(data, flown["data"])
+    assert json.loads((folder / "flight-0001.json").read_text())["columns"] == list(flightlog.COLUMNS)

@@ -95,8 +95,8 @@ def test_export_waypoints_writes_qgc_wpl_110_with_the_home_line_first(tmp_path):
     assert_items([(int(f[3]), int(f[2]), *map(float, f[4:11])) for f in rows[1:]])
 
 
-def test_the_figure8_path_is_21_6_m_long_as_the_readme_says(tmp_path):
-    """README: '64 waypoints of x = 3 cos s, y = 1.5 sin 2s ... at 1 m/s (21.6 m of path)'.
+def test_the_figure8_path_is_18_3_m_long_as_the_readme_says(tmp_path):
+    """README: '64 waypoints of x = 3 cos s, y = 1.5 sin 2s ... at 1 m/s (18.3 m of path)'.
     Measured here on the exported waypoints (the polygon from the start through all 64)
     and on the formula itself (its arc length by quadrature)."""
     out = tmp_path / "f8.plan"
@@ -108,7 +108,7 @@ def test_the_figure8_path_is_21_6_m_long_as_the_readme_says(tmp_path):
                   for a, b in zip(pts, pts[1:]))
     arc = quad(lambda s: math.hypot(3 * math.sin(s), 3 * math.cos(2 * s)), 0, 2 * math.pi, limit=200)[0]
     assert polygon == pytest.approx(arc, rel=0.01)     # the waypoints follow the formula
-    assert arc == pytest.approx(21.6, abs=0.1)
+    assert arc == pytest.approx(18.3, abs=0.05)
 
 
 SPEEDUP = 2.0
