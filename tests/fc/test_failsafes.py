@@ -14,69 +14,18 @@ import time
 import numpy as np
 import pytest
 from pymavlink.dialects.v20 import common as mav
-from scipy.integrate import quad
 
 from fc.flight import Outcome
-from fc.param_store import ParamStore
 from gcs import campaign, missionfile
-from harness.closed_loop import fly_mission
 from quadlib import flightlog
 from quadlib import mission as M
 from quadlib.flightlog import COL
 from quadlib.params import BY_NAME
-from quadlib.simlink import f32
-from quadlib.vehicle import DEFAULT_VEHICLE, Disturbances, load_vehicle
+from quadlib.vehicle import DEFAULT_VEHICLE
+from tests.fc.test_failsafe_logic import (ACCEL, HEAVY, HOP_TAKEOFF_S, LAND_SPD, PERIOD_S, grounded_indices,
+                                          in_process, long_items, underground_items)
 from tests.gcs.campaigns import MISSION as SMALL_FIGURE8
 from tests.pairs import claimed, hop_items, pair
-
-VEHICLE = load_vehicle()
-PERIOD_S = 0.004                 # 250 Hz, the default control rate
-TAKEOFF_M, TAKEOFF_SPD = 1.0, 0.5          # hop_items() climbs 1 m at MIS_TAKEOFF_SPD's default
-HOP_TAKEOFF_S = TAKEOFF_M / TAKEOFF_SPD    # README: takeoff on a minimum-jerk profile, Δz / MIS_TAKEOFF_SPD
-# 2.1 x the file's mass outweighs the 2:1 thrust-to-weight: the vehicle never leaves the ground
-HEAVY = VEHICLE.replace(disturbances=Disturbances(true_mass_scale=2.1))
-LAND_SPD, ACCEL = f32(0.4), f32(1.0)   # MIS_LAND_SPD, MIS_ACCEL defaults, float32 as the FC holds them
-
-
-def in_process(items, vehicle=VEHICLE, controller="smc", start=(3.0, 0.0, 0.0), home=M.Home(), **params):
-    store = ParamStore(controller)
-    for k, v in params.items():
-        assert store.set(k, v) is None
-    return fly_mission(vehicle, VEHICLE, store, items, home, start_position_m=start)
-
-
-def min_jerk_z(t: float) -> float:
-    """Takeoff reference height (m) t seconds into hop_items(): 10u³ − 15u⁴ + 6u⁵ of 1 m."""
-    u = min(max(t / HOP_TAKEOFF_S, 0.0), 1.0)
-    return TAKEOFF_M * (10 * u ** 3 - 15 * u ** 4 + 6 * u ** 5)
-
-
-def grounded_indices(t_end: float) -> dict:
-    """IAE, ISE, ITAE, ITSE of a vehicle that stays on the ground while the takeoff
-    reference rises: the error is the reference height itself (x, y errors are zero)."""
-    return {"iae": quad(min_jerk_z, 0, t_end)[0], "ise": quad(lambda t: min_jerk_z(t) ** 2, 0, t_end)[0],
-            "itae": quad(lambda t: t * min_jerk_z(t), 0, t_end)[0],
-            "itse": quad(lambda t: t * min_jerk_z(t) ** 2, 0, t_end)[0]}
-
-
-def underground_items() -> list[M.Item]:
-    """Up to 1 m, then a waypoint half a metre below the ground: it touches down on the way."""
-    return [M.Item(M.NAV_TAKEOFF, M.FRAME_LOCAL_ENU, z=1.0),
-            M.Item(M.NAV_WAYPOINT, M.FRAME_LOCAL_ENU, x=4.0, y=0.0, z=-0.5),
-            M.Item(M.NAV_LAND, M.FRAME_LOCAL_ENU, x=4.0, y=0.0, z=0.0)]
-
-
-def long_items() -> list[M.Item]:
-    """Up to 1 m and 200 m East at 1 m/s: over three minutes of simulated flight."""
-    return [M.Item(M.NAV_TAKEOFF, M.FRAME_LOCAL_ENU, z=1.0),
-            M.Item(M.NAV_WAYPOINT, M.FRAME_LOCAL_ENU, x=203.0, y=0.0, z=1.0),
-            M.Item(M.NAV_LAND, M.FRAME_LOCAL_ENU, x=203.0, y=0.0, z=0.0)]
-
-
-def pos_error(data) -> np.ndarray:
-    return np.linalg.norm(data[:, [COL["x_m"], COL["y_m"], COL["z_m"]]]
-                          - data[:, [COL["xd_m"], COL["yd_m"], COL["zd_m"]]], axis=1)
-
 
 def fly(link, items, timeout_s=60):
     link.reset_vehicle()   # a flight aborted in the air leaves the vehicle there
@@ -110,27 +59,6 @@ def restore(link, *names):
         link.set_param(name, BY_NAME[name].default)
 
 
-# -- FS_POS_ERR_MAX ---------------------------------------------------------------------
-
-def test_position_error_past_fs_pos_err_max_aborts_as_diverged_at_the_hand_computed_instant():
-    """The grounded vehicle's error is the takeoff reference's height: it passes 0.5 m at
-    half the takeoff, t = 1 s (the quintic is symmetric), so the flight ends on the first
-    period after it, t = 1.004 s."""
-    f = in_process(hop_items(), HEAVY, FS_POS_ERR_MAX=0.5)
-    data = f.log_array()
-    assert f.outcome is Outcome.DIVERGED_POSITION
-    assert HOP_TAKEOFF_S / 2 < data[-1, 0] <= HOP_TAKEOFF_S / 2 + PERIOD_S + 1e-9
-    err = pos_error(data)
-    assert err[-1] > 0.5 and np.all(err[:-1] <= 0.5)
-    assert np.all(data[:, COL["z_m"]] == 0.0) and np.all(data[:, COL["x_m"]] == 3.0)   # never left the ground
-    s = f.summary(data)
-    assert s["diverged"] and not s["completed"] and not s["crashed"]
-    want = grounded_indices(data[-1, 0])
-    for k in ("iae", "ise", "itae", "itse"):
-        assert math.isfinite(s[k]) and s[k] == pytest.approx(want[k], rel=1e-4)
-        assert s["per_axis"]["x"][k] == 0.0 and s["per_axis"]["y"][k] == 0.0
-
-
 def test_position_error_failsafe_on_a_real_pair_set_by_param_set(tmp_path, instance):
     heavy = tmp_path / "heavy.yaml"
     heavy.write_text(DEFAULT_VEHICLE.read_text() + "disturbances:\n  true_mass_scale: 2.1\n")
@@ -143,19 +71,6 @@ def test_position_error_failsafe_on_a_real_pair_set_by_param_set(tmp_path, insta
     assert rep.values["FLIGHT_T"] == pytest.approx(data[-1, 0], rel=1e-6)
     assert rep.values["IAE"] == pytest.approx(grounded_indices(data[-1, 0])["iae"], rel=1e-4)
     assert np.array_equal(data, in_process(hop_items(), HEAVY, FS_POS_ERR_MAX=0.5).log_array())
-
-
-# -- FS_TIME_MAX ------------------------------------------------------------------------
-
-def test_flight_past_fs_time_max_aborts_as_diverged_within_one_control_period():
-    f = in_process(hop_items(), FS_TIME_MAX=3.0)   # the hop lasts about 7 s
-    data = f.log_array()
-    assert f.outcome is Outcome.DIVERGED_TIME
-    assert 3.0 < data[-1, 0] <= 3.0 + PERIOD_S + 1e-9
-    assert data[-1, COL["z_m"]] > 0.5                 # aborted in the air, not landed
-    s = f.summary(data)
-    assert s["diverged"] and not s["completed"]
-    assert all(math.isfinite(s[k]) and s[k] > 0 for k in ("iae", "ise", "itae", "itse"))
 
 
 def test_flight_time_failsafe_on_a_real_pair_set_by_param_set(nominal):
@@ -172,19 +87,6 @@ def test_flight_time_failsafe_on_a_real_pair_set_by_param_set(nominal):
     assert np.array_equal(data, in_process(hop_items(), FS_TIME_MAX=3.0).log_array())
 
 
-# -- landing early ----------------------------------------------------------------------
-
-def test_touchdown_before_the_missions_landing_ends_the_flight_as_landed_early():
-    f = in_process(underground_items())
-    data = f.log_array()
-    assert f.outcome is Outcome.LANDED_EARLY
-    assert data[-1, COL["z_m"]] == 0.0 and data[:, COL["z_m"]].max() > 0.9      # up, then down on the ground
-    assert data[-1, COL["seq"]] == 1              # still flying the waypoint, not the NAV_LAND (seq 2)
-    s = f.summary(data)
-    assert not s["completed"] and not s["crashed"] and not s["diverged"]
-    assert all(math.isfinite(s[k]) for k in ("iae", "ise", "itae", "itse"))
-
-
 def test_early_touchdown_on_a_real_pair_is_reported_and_disarms(nominal):
     rep, data, meta = fly(nominal, underground_items())
     assert meta["outcome"] == "LANDED_EARLY" and rep.outcome_text == Outcome.LANDED_EARLY.value
@@ -192,8 +94,6 @@ def test_early_touchdown_on_a_real_pair_is_reported_and_disarms(nominal):
     assert_disarmed(nominal)
     assert np.array_equal(data, in_process(underground_items()).log_array())
 
-
-# -- FS_GCS_ACTION = 1 ------------------------------------------------------------------
 
 def land_descent_m(tau: float) -> float:
     """How far a landing has descended tau s after it began: MIS_LAND_SPD reached on a
@@ -244,32 +144,6 @@ def test_ground_station_silent_with_fs_gcs_action_1_lands_where_it_was_and_disar
     assert math.hypot(data[-1, COL["x_m"]] - xe, data[-1, COL["y_m"]] - ye) < 0.5
     t_ground = ze / LAND_SPD + math.pi * LAND_SPD / (2 * ACCEL) / 2
     assert tau[-1] == pytest.approx(t_ground, abs=0.1)
-
-
-# -- the campaign's fitness -------------------------------------------------------------
-
-FRAGILE = VEHICLE.replace(crash_speed_m_s=0.1)     # the 0.4 m/s landing breaks it
-
-
-FLIGHTS = {   # one in-process flight ending each way
-    Outcome.COMPLETED: lambda: in_process(hop_items()),
-    Outcome.CRASHED: lambda: in_process(hop_items(), FRAGILE),
-    Outcome.DIVERGED_TILT: lambda: in_process(hop_items(), controller="pid", PID_PITCH_P=100.0, PID_PITCH_D=0.0),
-    Outcome.DIVERGED_POSITION: lambda: in_process(hop_items(), HEAVY, FS_POS_ERR_MAX=0.5),
-    Outcome.DIVERGED_TIME: lambda: in_process(hop_items(), FS_TIME_MAX=3.0),
-    Outcome.LANDED_EARLY: lambda: in_process(underground_items()),
-}
-
-
-@pytest.mark.parametrize("outcome", list(FLIGHTS), ids=lambda o: o.name)
-def test_fitness_is_the_total_iae_plus_1000_unless_the_flight_completed(outcome):
-    f = FLIGHTS[outcome]()
-    assert f.outcome is outcome
-    s = f.summary()
-    iae = sum(s["per_axis"][a]["iae"] for a in "xyz")
-    assert math.isfinite(iae) and iae > 0
-    want = iae if outcome is Outcome.COMPLETED else 1000.0 + iae
-    assert campaign.fitness(s) == pytest.approx(want, rel=1e-12)
 
 
 def test_a_real_failing_trial_scores_1000_more_than_its_iae(tmp_path):
