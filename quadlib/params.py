@@ -119,7 +119,7 @@ def gains_file_to_params(controller: str, mapping: dict, source: str) -> dict[st
                 if required:
                     raise ConfigError(f"{source}: {prefix}{key}: missing")
                 continue
-            v = number(source, prefix + key, entries[key])
+            v = number(source, prefix + key, entries[key], positive=spec.min > 0)
             reason = spec.check(v)
             if reason:
                 raise ConfigError(f"{source}: {prefix}{key}: {reason}")
