@@ -61,6 +61,8 @@ def main(argv=None) -> int:
           f"ground stations udp 127.0.0.1:{gcs_port(args.instance)} (listening on "
           f"{ap.gcs_sock.getsockname()[1]})", file=sys.stderr, flush=True)
     ap.run()
+    counts = ", ".join(f"{k} {v}" for k, v in sorted(ap.counts.items())) or "no send or receive errors"
+    print(f"fc: stopped after {ap.vehicle.flights_flown} flights ({counts})", file=sys.stderr, flush=True)
     return 0
 
 

@@ -1,9 +1,11 @@
-"""The FC's parameter values, validated against quadlib.params, and the controller they
-describe. Values are kept as MAVLink carries them (float32), so what a GCS reads back is
-exactly what flies."""
+"""The FC's parameter values, validated against quadlib.params, the controller they
+describe, and the parameter protocol that serves them (``ParamServer``). Values are kept as
+MAVLink carries them (float32), so what a GCS reads back is exactly what flies."""
 from __future__ import annotations
 
 from pathlib import Path
+
+from pymavlink.dialects.v20 import common as mav
 
 from fc.control import Controller, ControlModel
 from fc.control.gains import GAINS_DIR, GAINS_TYPES
@@ -13,6 +15,7 @@ from quadlib.config import from_mapping, load_yaml_mapping
 from quadlib.params import BY_NAME, CONTROLLERS, PARAMS, controller_params, gains_file_to_params
 from quadlib.simlink import f32
 
+INDEX: dict[str, int] = {p.name: i for i, p in enumerate(PARAMS)}   # param_id → param_index
 
 class ParamStore:
     def __init__(self, controller: str, gains_path: str | Path | None = None):
@@ -66,3 +69,45 @@ class ParamStore:
     def limits(self) -> Limits:
         v = self.values
         return Limits(v["FS_TILT_MAX"], v["FS_POS_ERR_MAX"], v["FS_TIME_MAX"])
+
+
+class ParamServer:
+    """The parameter microservice on the FC side (mavlink.io parameter protocol):
+    PARAM_REQUEST_LIST → every PARAM_VALUE; PARAM_REQUEST_READ by index or, with index −1,
+    by name → its PARAM_VALUE; PARAM_SET → the PARAM_VALUE now held (the old value when
+    refused, with a STATUSTEXT saying why; nothing for an unknown name). No sockets: built
+    with ``send(msg)`` and ``text(message, severity)``, as fc.mission_server.MissionServer."""
+
+    def __init__(self, store: ParamStore, mav_codec, send, text):
+        self.store, self.mav, self.send, self.text = store, mav_codec, send, text
+
+    def handle(self, msg) -> bool:
+        """Serve a parameter-protocol message; False if it is not one."""
+        kind = msg.get_type()
+        if kind == "PARAM_REQUEST_LIST":
+            for index in range(len(PARAMS)):
+                self._value(index)
+        elif kind == "PARAM_REQUEST_READ":
+            index = msg.param_index if msg.param_index >= 0 else INDEX.get(msg.param_id)
+            if index is not None and 0 <= index < len(PARAMS):
+                self._value(index)
+        elif kind == "PARAM_SET":
+            self._set(msg.param_id, msg.param_value)
+        else:
+            return False
+        return True
+
+    def _value(self, index: int) -> None:
+        spec = PARAMS[index]
+        self.send(self.mav.param_value_encode(spec.name.encode(), self.store.values[spec.name], spec.type,
+                                              len(PARAMS), index))
+
+    def _set(self, name: str, value: float) -> None:
+        index = INDEX.get(name)
+        if index is None:
+            self.text(f"PARAM_SET refused: unknown parameter {name}", mav.MAV_SEVERITY_WARNING)
+            return
+        reason = self.store.set(name, value)
+        if reason:
+            self.text(f"PARAM_SET refused: {reason}", mav.MAV_SEVERITY_WARNING)
+        self._value(index)

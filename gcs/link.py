@@ -14,11 +14,11 @@ from pymavlink import mavutil
 from pymavlink.dialects.v20 import common as mav
 
 from quadlib import mission as M
+from quadlib import modes
 from quadlib.params import BY_NAME
 
 MISSION_TIMEOUT_S = 1.5
 MISSION_RETRIES = 5
-AUTO_MISSION = (4 << 16) | (4 << 24)
 
 
 class LinkError(RuntimeError):
@@ -51,6 +51,11 @@ class Link:
 
     def close(self) -> None:
         self.conn.close()
+
+    @property
+    def mode(self) -> str:
+        """The flight controller's mode from its last HEARTBEAT ('AUTO.MISSION')."""
+        return modes.name(self.heartbeat.custom_mode)
 
     # -- receiving ------------------------------------------------------------------
     def recv(self, timeout_s: float):
@@ -106,7 +111,7 @@ class Link:
         if result != mav.MAV_RESULT_ACCEPTED:
             name = mav.enums["MAV_RESULT"][result].name if result in mav.enums["MAV_RESULT"] else result
             why = self.texts[-1] if self.texts else ""
-            raise LinkError(f"{what} refused ({name}){': ' + why if why else ''}")
+            raise LinkError(f"{what} refused ({name}, in {self.mode}){': ' + why if why else ''}")
 
     # -- parameters -----------------------------------------------------------------
     def set_param(self, name: str, value: float, timeout_s: float = 1.0, retries: int = 5) -> float:

@@ -1,0 +1,296 @@
+"""The vehicle's state machine, with no sockets and no clock: armed or not, the mode, the
+pre-arm checks, the start and end of flights, the lockstep answer, failsafes and mission
+progress (the README's "The flight controller").
+
+It is a plain object fed events, each with the wall time it happened (``now``, seconds on
+the caller's monotonic clock): a simulator sample (``on_sample``), the simulator's answer
+to a reset, a ground-station message heard, a tick (``tick``: failsafes and timeouts), and
+the commands of ``fc.commands``. It acts only through the callables it is built with, so
+the process shell (``fc.autopilot``) moves the bytes and the tests
+(``tests/fc/test_state_machine.py``) drive it directly.
+
+Simulated time stands still unless a flight is active: only then is a sample answered,
+at once and exactly once (a repeated sample gets the same answer bytes again).
+"""
+from __future__ import annotations
+
+import math
+from dataclasses import dataclass
+
+from pymavlink.dialects.v20 import common as mav
+
+from fc.control import ControlModel
+from fc.executor import hold_plan, land_plan, mission_plan, takeoff_plan
+from fc.flight import Flight, Outcome
+from fc.mission_server import MissionServer
+from fc.param_store import ParamStore
+from quadlib import frames
+from quadlib import mission as M
+from quadlib.modes import SUB_LAND, SUB_LOITER, SUB_MISSION, SUB_NAMES, SUB_TAKEOFF
+from quadlib.simlink import VehicleSample
+
+ACCEPTED, DENIED, FAILED = mav.MAV_RESULT_ACCEPTED, mav.MAV_RESULT_DENIED, mav.MAV_RESULT_FAILED
+TEMPORARILY_REJECTED = mav.MAV_RESULT_TEMPORARILY_REJECTED
+HEARTBEAT, EXTENDED_SYS_STATE = mav.MAVLINK_MSG_ID_HEARTBEAT, mav.MAVLINK_MSG_ID_EXTENDED_SYS_STATE
+MISSION_CURRENT = mav.MAVLINK_MSG_ID_MISSION_CURRENT
+RESET_TIMEOUT_S = 2.0   # the simulator's COMMAND_ACK and its t = 0 state must come within this
+
+
+@dataclass
+class PendingReset:
+    deadline_s: float
+    src: object                   # the COMMAND_LONG that asked: acknowledged when the reset ends
+    sim_result: int | None = None  # the simulator's COMMAND_ACK result, once it came
+
+
+class VehicleStateMachine:
+    """Callables it acts through:
+
+    - ``encode_controls(time_usec, controls) -> bytes``: the lockstep answer to a sample;
+    - ``send_sim(data)``: send that answer (again, for a repeated sample);
+    - ``reset_sim()``: ask the simulator to reset its vehicle (it answers ``on_sim_reset_ack``);
+    - ``text(message, severity)``: STATUSTEXT to the ground stations;
+    - ``publish(msg_id)``: send that telemetry message now (an event, not only a stream);
+    - ``item_reached(seq)``: MISSION_ITEM_REACHED;
+    - ``flight_ended(flight, number)``: write the log and report the flight's end;
+    - ``ack(command, result, src)``: a COMMAND_ACK that had to wait (the reset's).
+    """
+
+    def __init__(self, params: ParamStore, missions: MissionServer, model: ControlModel, control_period_s: float,
+                 home: M.Home, *, encode_controls, send_sim, reset_sim, text, publish, item_reached,
+                 flight_ended, ack):
+        self.params, self.missions, self.model, self.home = params, missions, model, home
+        self.control_period_s = control_period_s
+        self._encode, self._send_sim, self._reset_sim = encode_controls, send_sim, reset_sim
+        self._text, self._publish, self._item_reached = text, publish, item_reached
+        self._flight_ended, self._ack = flight_ended, ack
+        self.armed = False
+        self.sub_mode = SUB_LOITER
+        self.sample: VehicleSample | None = None
+        self.flight: Flight | None = None
+        self.flights_flown = 0
+        self.last_sim_s = -math.inf          # when the last sample came
+        self.last_gcs_s = -math.inf          # when a ground station was last heard
+        self.gcs_lost_reported = False
+        self.reached = -1                    # the last mission item reported reached
+        self.answered_us = -1                # the stamp of the last sample answered
+        self.answer: bytes | None = None     # and the answer, sent again if that sample repeats
+        self.pending_reset: PendingReset | None = None
+
+    # -- what it knows -------------------------------------------------------------
+    def sim_heard_within(self, now: float, seconds: float) -> bool:
+        return self.sample is not None and now - self.last_sim_s < seconds
+
+    def prearm_failure(self, now: float, force: bool = False) -> str | None:
+        """Why arming is refused now, or None (README: Commands)."""
+        if self.sample is None or now - self.last_sim_s > self.params.values["FS_SIM_TIMEOUT"]:
+            return "no simulator link"
+        if self.sample.crashed:
+            return "the vehicle has crashed: reset it (MAV_CMD_PREFLIGHT_REBOOT_SHUTDOWN)"
+        if not self.sample.landed:
+            return "the vehicle is not on the ground"
+        if self.pending_reset is not None:
+            return "a reset is in progress"
+        if not force:
+            return M.validate_mission(self.missions.items)
+        return None
+
+    # -- events from the simulator -------------------------------------------------
+    def on_sample(self, s: VehicleSample, now: float) -> None:
+        """A state from the simulator; in flight, answered at once (the lockstep hot path)."""
+        self.last_sim_s = now
+        changed = self.sample is None or self.sample.landed != s.landed
+        self.sample = s
+        if changed:
+            self._publish(EXTENDED_SYS_STATE)
+        if self.pending_reset is not None and self.pending_reset.sim_result == ACCEPTED and s.time_usec == 0:
+            self._finish_reset(ACCEPTED)
+        if self.flight is None:
+            return
+        if s.time_usec <= self.answered_us:
+            if s.time_usec == self.answered_us:
+                self._send_sim(self.answer)    # our answer was lost: the same bits again
+            return
+        self._step(s)
+
+    def on_sim_reset_ack(self, result: int) -> None:
+        if self.pending_reset is not None:
+            self.pending_reset.sim_result = result
+
+    def _step(self, s: VehicleSample) -> None:
+        """One lockstep step: commands for ``s``, sent unless the flight just ended."""
+        f = self.flight
+        controls = f.step(s)
+        self.answered_us = s.time_usec
+        self.answer = self._encode(s.time_usec, controls)
+        if f.in_mission and f.seq >= 0 and f.seq != self.missions.current:
+            self._progress(f.seq)
+        if f.outcome is not None:
+            self._end_flight()
+        else:
+            self._send_sim(self.answer)
+
+    def _progress(self, seq: int) -> None:
+        """The mission's current item became ``seq``: the ones before it are reached."""
+        for done in range(max(self.missions.current, self.reached + 1), seq):
+            self._item_reached(done)
+            self.reached = done
+        self.missions.current = seq
+        self._publish(MISSION_CURRENT)
+
+    # -- events from the ground stations and the clock ------------------------------
+    def on_gcs_heard(self, now: float) -> None:
+        self.last_gcs_s = now
+        self.gcs_lost_reported = False
+
+    def tick(self, now: float) -> None:
+        """Failsafes and timeouts (README: Failsafes)."""
+        values = self.params.values
+        if self.armed and now - self.last_sim_s > values["FS_SIM_TIMEOUT"]:
+            if self.flight is not None:
+                self.flight.abort(Outcome.SIM_LOST)
+                self._end_flight()
+            else:
+                self.armed = False
+            self._text("simulator link lost: motors off, disarmed", mav.MAV_SEVERITY_CRITICAL)
+        if self.pending_reset is not None and now > self.pending_reset.deadline_s:
+            self._finish_reset(FAILED)
+            self._text("reset failed: the simulator did not answer", mav.MAV_SEVERITY_ERROR)
+        if (self.flight is not None and self.last_gcs_s > -math.inf and now - self.last_gcs_s > values["FS_GCS_TIMEOUT"]
+                and not self.gcs_lost_reported):
+            self.gcs_lost_reported = True
+            if values["FS_GCS_ACTION"] == 1 and self.flight.kind != "land":
+                self.set_mode(SUB_LAND)
+                self._text("GCS link lost: landing", mav.MAV_SEVERITY_WARNING)
+            else:
+                self._text("GCS link lost: mission continues", mav.MAV_SEVERITY_WARNING)
+
+    # -- commands (results are MAV_RESULT) ------------------------------------------
+    def arm(self, now: float, force: bool = False) -> int:
+        """Arm after the pre-arm checks; in MISSION mode the mission starts at once, as on PX4."""
+        if self.armed:
+            return ACCEPTED
+        why = self.prearm_failure(now, force)
+        if why:
+            self._text(f"arming refused: {why}", mav.MAV_SEVERITY_CRITICAL)
+            return DENIED
+        self.armed = True
+        self._text("armed", mav.MAV_SEVERITY_INFO)
+        self._publish(HEARTBEAT)
+        if self.sub_mode == SUB_MISSION:
+            self._start_mission(self.missions.current)
+        return ACCEPTED
+
+    def disarm(self, force: bool = False) -> int:
+        """Disarm; in flight only on the ground or when forced (the flight is aborted)."""
+        if self.flight is not None:
+            in_air = not (self.sample and self.sample.landed)
+            if in_air and not force:
+                self._text("disarm refused in the air (force with 21196)", mav.MAV_SEVERITY_WARNING)
+                return DENIED
+            self.flight.abort(Outcome.DISARMED)
+            self._end_flight()
+        self.armed = False
+        return ACCEPTED
+
+    def start_mission(self, first: int = 0) -> int:
+        """MAV_CMD_MISSION_START: fly the mission from item ``first`` (0 if out of range)."""
+        if not self.armed:
+            return TEMPORARILY_REJECTED
+        items = self.missions.items
+        why = M.validate_mission(items)
+        if why:
+            self._text(f"mission start refused: {why}", mav.MAV_SEVERITY_WARNING)
+            return DENIED
+        if self.flight is not None and self.flight.in_mission:
+            return ACCEPTED
+        if not 0 <= first < len(items):
+            first = 0
+        self.missions.current = first
+        if self.flight is None:
+            self._start_mission(first)
+        else:
+            self.sub_mode = SUB_MISSION
+            here = self.flight.last_ref.pos_m
+            self.flight.set_plan(mission_plan(items, self.home, here, self.params.speeds(), first),
+                                 self.answered_us, in_mission=True)
+        return ACCEPTED
+
+    def takeoff(self, altitude_m: float) -> int:
+        """MAV_CMD_NAV_TAKEOFF: climb straight up to ``altitude_m`` above the ground and hold."""
+        if not self.armed or self.flight is not None:
+            return TEMPORARILY_REJECTED
+        self.sub_mode = SUB_TAKEOFF
+        self._start_flight(takeoff_plan(self._position(), altitude_m, self.params.speeds()), in_mission=False)
+        return ACCEPTED
+
+    def set_mode(self, sub: int) -> bool:
+        """Switch to AUTO.``sub``; False for a mode not flown here, or MISSION that cannot start.
+        In flight, HOLD holds and LAND lands from the current reference."""
+        if sub not in SUB_NAMES:
+            return False
+        if sub == SUB_MISSION:
+            self.sub_mode = SUB_MISSION
+            if self.armed:
+                return self.start_mission(0) == ACCEPTED
+            return True
+        if sub == SUB_TAKEOFF:
+            self.sub_mode = SUB_TAKEOFF
+            return True
+        self.sub_mode = sub
+        if self.flight is not None:
+            here = self.flight.last_ref.pos_m if self.flight.last_ref else self._position()
+            plan = hold_plan(here) if sub == SUB_LOITER else land_plan(here, self.params.speeds())
+            self.flight.set_plan(plan, self.answered_us, in_mission=False)
+            self.missions.locked = False
+        self._publish(HEARTBEAT)
+        return True
+
+    def request_reset(self, now: float, src) -> int | None:
+        """Reset the simulated vehicle (disarmed only); None: acknowledged once it is done."""
+        if self.armed:
+            return TEMPORARILY_REJECTED
+        self.pending_reset = PendingReset(now + RESET_TIMEOUT_S, src)
+        self._reset_sim()
+        return None
+
+    # -- flights -------------------------------------------------------------------
+    def _position(self) -> tuple:
+        return frames.pos_ned_to_enu(*self.sample.pos_ned_m)
+
+    def _start_mission(self, first: int) -> None:
+        plan = mission_plan(self.missions.items, self.home, self._position(), self.params.speeds(), first)
+        self.sub_mode = SUB_MISSION
+        self._start_flight(plan, in_mission=True)
+
+    def _start_flight(self, plan, in_mission: bool) -> None:
+        controller = self.params.make_controller(self.model, self.control_period_s)
+        self.flight = Flight(controller, plan, self.params.limits(), self.sample.time_usec, in_mission)
+        self.missions.locked = in_mission
+        self.reached = -1
+        self.answered_us = -1
+        self.answer = None
+        self._text(f"flight {self.flights_flown + 1} started: {controller.name}, "
+                   f"{'mission' if in_mission else SUB_NAMES[self.sub_mode].lower()}", mav.MAV_SEVERITY_INFO)
+        self._step(self.sample)  # the state we hold: the frozen clock starts again at once
+
+    def _end_flight(self) -> None:
+        f = self.flight
+        self.flight = None
+        self.flights_flown += 1
+        self.armed = False
+        self.sub_mode = SUB_LOITER
+        self.missions.locked = False
+        self._flight_ended(f, self.flights_flown)
+        self._publish(HEARTBEAT)
+        self._publish(EXTENDED_SYS_STATE)
+
+    def _finish_reset(self, result: int) -> None:
+        src = self.pending_reset.src
+        self.pending_reset = None
+        if result == ACCEPTED:
+            self.answered_us, self.answer = -1, None
+            self.missions.current = 0
+            self.sub_mode = SUB_LOITER
+            self._text("vehicle reset to its initial state", mav.MAV_SEVERITY_INFO)
+        self._ack(mav.MAV_CMD_PREFLIGHT_REBOOT_SHUTDOWN, result, src)

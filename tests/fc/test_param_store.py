@@ -1,0 +1,118 @@
+"""GIVEN the FC's parameter store and its parameter server (fc.param_store), with no sockets
+WHEN a ground station lists, reads and sets parameters THEN it is served as the README's
+"Parameters" says: every parameter of quadlib.params by name and index, values as float32,
+every PARAM_SET answered with PARAM_VALUE — the old value when refused, with a STATUSTEXT
+saying why — and a change takes effect at the next flight."""
+from __future__ import annotations
+
+import math
+
+import pytest
+from pymavlink.dialects.v20 import common as mav
+
+from fc.param_store import INDEX, ParamStore
+from quadlib.modes import SUB_MISSION
+from quadlib.params import CONTROLLERS, PARAMS
+from quadlib.simlink import f32
+from tests.fc.fc_parts import HOP, Parts, wire
+
+REAL32, INT32 = mav.MAV_PARAM_TYPE_REAL32, mav.MAV_PARAM_TYPE_INT32
+README_NAMES = (["CTRL_TYPE"] + [f"SMC_{k}{i}" for k in ("K", "EPS", "SIG") for i in range(1, 5)]
+                + [f"BS_A{i}" for i in range(1, 9)]
+                + [f"PID_{a}_{t}" for a in ("ROLL", "PITCH", "YAW", "Z") for t in "PID"]
+                + ["PID_N", "POS_KP", "POS_KD", "MIS_TAKEOFF_SPD", "MIS_CRUISE_SPD", "MIS_ACCEL", "MIS_LAND_SPD",
+                   "FS_SIM_TIMEOUT", "FS_GCS_ACTION", "FS_GCS_TIMEOUT", "FS_TILT_MAX", "FS_POS_ERR_MAX",
+                   "FS_TIME_MAX"])
+
+
+def gcs():
+    return mav.MAVLink(None)
+
+
+def values_of(sent):
+    return [m for m in sent if m.get_type() == "PARAM_VALUE"]
+
+
+def param_set(name: str, value: float, ptype: int = REAL32):
+    return wire(gcs().param_set_encode(1, 1, name.encode(), value, ptype))
+
+
+def test_the_index_is_each_parameters_position_and_covers_the_readmes_list():
+    assert sorted(INDEX) == sorted(README_NAMES)
+    assert all(PARAMS[i].name == name for name, i in INDEX.items())
+
+
+def test_param_request_list_sends_every_parameter_once_with_its_index_and_the_count():
+    p = Parts()
+    got = values_of(p.send(wire(gcs().param_request_list_encode(1, 1))))
+    assert [m.param_index for m in got] == list(range(len(PARAMS)))
+    assert {m.param_id for m in got} == set(README_NAMES)
+    assert all(m.param_count == len(PARAMS) for m in got)
+    assert all(m.param_value == p.store.values[m.param_id] for m in got)
+    types = {m.param_id: m.param_type for m in got}
+    assert types["CTRL_TYPE"] == types["FS_GCS_ACTION"] == INT32 and types["POS_KP"] == REAL32
+
+
+def test_param_request_read_by_name_and_by_index():
+    p = Parts()
+    by_name, = values_of(p.send(wire(gcs().param_request_read_encode(1, 1, b"FS_GCS_TIMEOUT", -1))))
+    assert (by_name.param_id, by_name.param_value, by_name.param_index) == ("FS_GCS_TIMEOUT", 5.0,
+                                                                            INDEX["FS_GCS_TIMEOUT"])
+    by_index, = values_of(p.send(wire(gcs().param_request_read_encode(1, 1, b"", INDEX["POS_KD"]))))
+    assert (by_index.param_id, by_index.param_value) == ("POS_KD", 1.0)
+
+
+def test_param_request_read_of_an_unknown_name_or_index_sends_nothing():
+    p = Parts()
+    assert values_of(p.send(wire(gcs().param_request_read_encode(1, 1, b"NO_SUCH", -1)))) == []
+    assert values_of(p.send(wire(gcs().param_request_read_encode(1, 1, b"", len(PARAMS))))) == []
+
+
+def test_param_set_in_range_is_stored_as_float32_and_echoed():
+    p = Parts()
+    echo, = values_of(p.send(param_set("MIS_CRUISE_SPD", 0.7)))
+    assert echo.param_id == "MIS_CRUISE_SPD" and echo.param_value == f32(0.7)
+    assert p.store.values["MIS_CRUISE_SPD"] == f32(0.7) != 0.7
+    assert echo.param_index == INDEX["MIS_CRUISE_SPD"] and echo.param_count == len(PARAMS)
+
+
+@pytest.mark.parametrize("name,value,why", [("MIS_CRUISE_SPD", 50.0, "outside"), ("FS_TILT_MAX", -1.0, "outside"),
+                                            ("POS_KP", math.nan, "finite"), ("SMC_K1", math.inf, "finite"),
+                                            ("FS_GCS_ACTION", 0.5, "integer"), ("FS_GCS_ACTION", 2.0, "outside"),
+                                            ("CTRL_TYPE", 3.0, "outside")])
+def test_a_refused_param_set_is_answered_with_the_old_value_and_the_reason(name, value, why):
+    p = Parts()
+    old = p.store.values[name]
+    sent = p.send(param_set(name, value, INT32 if name in ("FS_GCS_ACTION", "CTRL_TYPE") else REAL32))
+    echo, = values_of(sent)
+    assert echo.param_id == name and echo.param_value == old and p.store.values[name] == old
+    assert [t for t, s in p.texts if "PARAM_SET refused" in t and why in t and s == mav.MAV_SEVERITY_WARNING]
+
+
+def test_a_param_set_of_an_unknown_name_is_refused_with_a_statustext():
+    p = Parts()
+    assert values_of(p.send(param_set("NO_SUCH_PARAM", 1.0))) == []
+    assert p.texts_with("PARAM_SET refused: unknown parameter NO_SUCH_PARAM")
+
+
+def test_store_set_reasons_name_the_parameter():
+    store = ParamStore("smc")
+    assert "POS_KP" in store.set("POS_KP", 1e9)
+    assert "unknown parameter" in store.set("NOPE", 1.0)
+    assert store.set("POS_KP", 3.0) is None and store.values["POS_KP"] == 3.0
+
+
+def test_a_parameter_change_takes_effect_at_the_next_flight():
+    p = Parts(HOP)
+    p.ready()
+    assert p.vehicle.set_mode(SUB_MISSION) and p.vehicle.arm(p.now) == 0
+    first = p.vehicle.flight.controller
+    p.send(param_set("POS_KP", 3.0))
+    p.send(param_set("CTRL_TYPE", float(CONTROLLERS.index("pid")), INT32))
+    assert p.vehicle.flight.controller is first and first.gains.outer_loop.kp == 2.0   # this flight: unchanged
+    assert first.name == "smc"
+    p.follow_until(lambda: p.vehicle.flight is None)
+    p.feed(p.vehicle.sample)
+    assert p.vehicle.set_mode(SUB_MISSION) and p.vehicle.arm(p.now) == 0
+    nxt = p.vehicle.flight.controller
+    assert nxt.name == "pid" and nxt.gains.outer_loop.kp == 3.0

@@ -1,0 +1,456 @@
+"""GIVEN the FC's vehicle state machine alone (fc.state_machine: no sockets, no processes, the
+wall clock a number the test sets) WHEN it is fed samples, commands and ticks THEN it does
+what the README's "The flight controller" promises: the pre-arm checks, disarm refused in
+the air unless forced, each mode and its effect, arming in MISSION mode starting the
+mission, simulated time standing still unless a flight is active, the failsafes, mission
+progress, reset only when disarmed — and a mission flown through it logs the same bits as
+the in-process harness."""
+from __future__ import annotations
+
+import math
+
+import numpy as np
+import pytest
+from pymavlink.dialects.v20 import common as mav
+
+from fc.flight import Outcome
+from quadlib import mission as M
+from quadlib.modes import SUB_LAND, SUB_LOITER, SUB_MISSION, SUB_NAMES, SUB_TAKEOFF
+from tests.fc.fc_parts import HOME, HOP, PERIOD_US, START_ENU, VEHICLE, Parts, sample
+
+ACCEPTED, DENIED = mav.MAV_RESULT_ACCEPTED, mav.MAV_RESULT_DENIED
+TEMPORARILY_REJECTED = mav.MAV_RESULT_TEMPORARILY_REJECTED
+FS_SIM_TIMEOUT_S, FS_GCS_TIMEOUT_S = 1.0, 5.0        # quadlib.params defaults, as the README lists them
+
+
+def armed_in_flight(kind="takeoff", items=HOP, **params) -> Parts:
+    """Flying: a 1 m takeoff (force-armed, NAV_TAKEOFF) or the mission (armed in MISSION mode)."""
+    p = Parts(items, **params)
+    p.ready()
+    if kind == "takeoff":
+        assert p.vehicle.arm(p.now, force=True) == ACCEPTED
+        assert p.vehicle.takeoff(1.0) == ACCEPTED
+    else:
+        assert p.vehicle.set_mode(SUB_MISSION)
+        assert p.vehicle.arm(p.now) == ACCEPTED
+    assert p.vehicle.flight is not None
+    return p
+
+
+# -- arming and its pre-arm checks ----------------------------------------------------
+def test_arm_is_accepted_with_a_live_simulator_on_the_ground_and_a_valid_mission():
+    p = Parts(HOP)
+    p.ready()
+    assert p.vehicle.arm(p.now) == ACCEPTED
+    assert p.vehicle.armed
+    assert p.heartbeat().base_mode & mav.MAV_MODE_FLAG_SAFETY_ARMED
+
+
+def test_arm_is_refused_before_the_simulator_was_ever_heard():
+    p = Parts(HOP)
+    assert p.vehicle.arm(p.now) == DENIED and p.vehicle.arm(p.now, force=True) == DENIED
+    assert not p.vehicle.armed
+    assert p.texts_with("arming refused: no simulator link")
+
+
+@pytest.mark.parametrize("timeout_s", [FS_SIM_TIMEOUT_S, 0.2])
+def test_arm_is_refused_once_the_simulator_has_been_silent_for_fs_sim_timeout(timeout_s):
+    p = Parts(HOP, FS_SIM_TIMEOUT=timeout_s)
+    p.ready()
+    p.now += timeout_s + 0.01
+    assert p.vehicle.arm(p.now) == DENIED and p.vehicle.arm(p.now, force=True) == DENIED
+    assert p.texts_with("no simulator link")
+    p.feed(sample(0))                                   # it speaks again: the link is alive
+    p.now += timeout_s * 0.9
+    assert p.vehicle.arm(p.now) == ACCEPTED
+
+
+def test_arm_is_refused_when_the_vehicle_is_not_on_the_ground():
+    p = Parts(HOP)
+    p.feed(sample(0, (3.0, 0.0, 0.5)))                  # 0.5 m up
+    assert p.vehicle.arm(p.now) == DENIED and p.vehicle.arm(p.now, force=True) == DENIED
+    assert p.texts_with("not on the ground") and not p.vehicle.armed
+
+
+def test_arm_is_refused_after_a_crash_until_the_vehicle_is_reset():
+    p = Parts(HOP)
+    p.feed(sample(0, landed=True, crashed=True))
+    assert p.vehicle.arm(p.now) == DENIED and p.vehicle.arm(p.now, force=True) == DENIED
+    assert p.texts_with("crashed") and not p.vehicle.armed
+    assert p.heartbeat().system_status == mav.MAV_STATE_EMERGENCY
+
+
+def wp(x):
+    return M.Item(M.NAV_WAYPOINT, M.FRAME_LOCAL_ENU, x=x, y=0.0, z=1.0)
+
+
+TAKEOFF, LAND = HOP[0], HOP[2]
+INVALID_MISSIONS = {
+    "no mission": [],
+    "waypoint first": [wp(4.0), TAKEOFF, LAND],
+    "land first": [LAND, TAKEOFF, wp(4.0), LAND],
+    "no land": [TAKEOFF, wp(4.0)],
+    "waypoint after the land": [TAKEOFF, LAND, wp(4.0)],
+}
+
+
+@pytest.mark.parametrize("why", INVALID_MISSIONS)
+def test_arm_needs_a_mission_with_nav_takeoff_first_and_nav_land_last(why):
+    p = Parts(INVALID_MISSIONS[why])
+    p.ready()
+    assert p.vehicle.arm(p.now) == DENIED and not p.vehicle.armed
+    assert p.texts_with("arming refused")
+
+
+@pytest.mark.parametrize("why", INVALID_MISSIONS)
+def test_forced_arm_needs_no_valid_mission(why):
+    p = Parts(INVALID_MISSIONS[why])
+    p.ready()
+    assert p.vehicle.arm(p.now, force=True) == ACCEPTED and p.vehicle.armed
+
+
+def test_armed_in_hold_the_vehicle_waits_and_its_time_stands_still():
+    p = Parts(HOP)
+    p.ready()
+    assert p.vehicle.arm(p.now) == ACCEPTED
+    assert p.vehicle.sub_mode == SUB_LOITER and p.vehicle.flight is None
+    for _ in range(3):
+        p.feed(sample(0), dt_s=0.1)                     # the simulator re-sends its held state
+    assert p.answers == []                              # never answered: simulated time does not move
+
+
+def test_samples_are_not_answered_while_disarmed():
+    p = Parts(HOP)
+    for k in range(3):
+        p.feed(sample(0), dt_s=0.1)
+    assert p.answers == [] and p.ended == []
+
+
+# -- disarming -------------------------------------------------------------------------
+def test_disarm_on_the_ground_is_accepted():
+    p = Parts(HOP)
+    p.ready()
+    assert p.vehicle.arm(p.now) == ACCEPTED
+    assert p.vehicle.disarm() == ACCEPTED and not p.vehicle.armed
+    assert not p.heartbeat().base_mode & mav.MAV_MODE_FLAG_SAFETY_ARMED
+
+
+def test_disarm_is_refused_in_the_air_unless_forced():
+    p = armed_in_flight("takeoff")
+    p.follow(100)                                       # 0.4 s into the climb: airborne
+    assert not p.vehicle.sample.landed
+    assert p.vehicle.disarm() == DENIED
+    assert p.vehicle.armed and p.vehicle.flight is not None
+    assert p.texts_with("disarm refused in the air")
+    assert p.vehicle.disarm(force=True) == ACCEPTED
+    assert not p.vehicle.armed and p.vehicle.flight is None
+    (flight, number), = p.ended
+    assert flight.outcome is Outcome.DISARMED and number == 1
+    assert flight.controls == (0.0, 0.0, 0.0, 0.0)      # motors off
+
+
+# -- modes -----------------------------------------------------------------------------
+@pytest.mark.parametrize("sub", list(SUB_NAMES))
+def test_each_mode_is_taken_on_the_ground(sub):
+    p = Parts(HOP)
+    p.ready()
+    assert p.vehicle.set_mode(sub)
+    assert p.vehicle.sub_mode == sub
+    assert p.heartbeat().custom_mode == 4 << 16 | sub << 24          # README: main << 16 | sub << 24, main 4 AUTO
+    assert p.vehicle.flight is None and not p.vehicle.armed            # a mode alone flies nothing
+
+
+@pytest.mark.parametrize("sub", [0, 1, 5, 7, 8, 255])
+def test_a_mode_not_among_the_readmes_is_refused_and_the_mode_kept(sub):
+    p = Parts(HOP)
+    p.ready()
+    assert not p.vehicle.set_mode(sub)
+    assert p.vehicle.sub_mode == SUB_LOITER
+
+
+def test_arming_in_mission_mode_starts_the_mission():
+    p = Parts(HOP)
+    p.ready()
+    assert p.vehicle.set_mode(SUB_MISSION) and p.vehicle.flight is None
+    assert p.vehicle.arm(p.now) == ACCEPTED
+    f = p.vehicle.flight
+    assert f is not None and f.in_mission and p.vehicle.sub_mode == SUB_MISSION
+    assert len(p.answers) == 1 and p.answers[0][0] == 0   # the held state is answered at once
+    assert p.texts_with("flight 1 started")
+
+
+def test_mission_start_starts_the_mission_of_an_armed_vehicle_in_hold():
+    p = Parts(HOP)
+    p.ready()
+    assert p.vehicle.arm(p.now) == ACCEPTED and p.vehicle.flight is None
+    assert p.vehicle.start_mission(0) == ACCEPTED
+    assert p.vehicle.flight.in_mission and p.vehicle.sub_mode == SUB_MISSION
+
+
+def test_mission_start_is_refused_disarmed_and_without_a_valid_mission():
+    p = Parts(HOP)
+    p.ready()
+    assert p.vehicle.start_mission(0) == TEMPORARILY_REJECTED
+    q = Parts([TAKEOFF, wp(4.0)])
+    q.ready()
+    assert q.vehicle.arm(q.now, force=True) == ACCEPTED
+    assert q.vehicle.start_mission(0) == DENIED and q.vehicle.flight is None
+
+
+def test_takeoff_climbs_straight_up_to_its_altitude_and_holds():
+    p = Parts()
+    p.ready()
+    assert p.vehicle.takeoff(1.5) == TEMPORARILY_REJECTED             # disarmed
+    assert p.vehicle.arm(p.now, force=True) == ACCEPTED
+    assert p.vehicle.takeoff(1.5) == ACCEPTED
+    assert p.vehicle.sub_mode == SUB_TAKEOFF and not p.vehicle.flight.in_mission
+    p.follow(int(6.0 / (PERIOD_US * 1e-6)))            # 1.5 m at 0.5 m/s: 3 s, and some hovering
+    ref = p.vehicle.flight.last_ref
+    assert ref.pos_m == (START_ENU[0], START_ENU[1], 1.5) and ref.vel_m_s == (0.0, 0.0, 0.0)
+    assert p.vehicle.takeoff(3.0) == TEMPORARILY_REJECTED             # already flying
+
+
+def test_hold_in_flight_stops_at_the_current_reference():
+    p = armed_in_flight("takeoff")
+    p.follow(150)                                       # mid-climb
+    here = p.vehicle.flight.last_ref.pos_m
+    assert 0.0 < here[2] < 1.0
+    assert p.vehicle.set_mode(SUB_LOITER)
+    p.follow(500)
+    ref = p.vehicle.flight.last_ref
+    assert ref.pos_m == here and ref.vel_m_s == (0.0, 0.0, 0.0)
+    assert p.vehicle.flight is not None and p.vehicle.armed
+
+
+def test_land_in_flight_descends_at_mis_land_spd_and_disarms_on_touchdown():
+    p = armed_in_flight("takeoff", MIS_LAND_SPD=0.3)
+    p.follow(1000)                                      # hovering at 1 m
+    assert p.vehicle.set_mode(SUB_LAND) and p.vehicle.sub_mode == SUB_LAND
+    p.follow(500)                                       # 2 s later: past the 0.5 s ramp-in, 0.5 m down
+    assert p.vehicle.flight.kind == "land"
+    assert p.vehicle.flight.last_ref.vel_m_s[2] == pytest.approx(-0.3, abs=1e-6)
+    p.follow_until(lambda: p.vehicle.flight is None)
+    assert not p.vehicle.armed
+    (flight, _), = p.ended
+    assert flight.outcome is Outcome.LANDED_EARLY                     # a landing, not the mission's end
+
+
+def test_mission_mode_in_flight_flies_the_mission_from_where_the_reference_is():
+    p = armed_in_flight("takeoff")
+    p.follow(1000)
+    assert p.vehicle.set_mode(SUB_MISSION)
+    assert p.vehicle.flight.in_mission and p.vehicle.sub_mode == SUB_MISSION
+    p.follow_until(lambda: p.vehicle.flight is None)
+    (flight, _), = p.ended
+    assert flight.outcome is Outcome.COMPLETED
+
+
+def test_a_mission_flown_to_its_land_item_completes_and_disarms():
+    p = armed_in_flight("mission")
+    p.follow_until(lambda: p.vehicle.flight is None)
+    (flight, number), = p.ended
+    assert flight.outcome is Outcome.COMPLETED and number == 1
+    assert not p.vehicle.armed and p.vehicle.sub_mode == SUB_LOITER
+    x, y, _ = flight.last_ref.pos_m
+    assert (x, y) == (4.0, 0.0)                          # landed at the NAV_LAND item
+    assert p.texts_with("flight 1 started")
+
+
+# -- lockstep ----------------------------------------------------------------------------
+def test_each_state_is_answered_once_a_repeat_gets_the_same_answer_an_older_one_none():
+    p = armed_in_flight("takeoff")
+    p.follow(10)
+    assert [t for t, _ in p.answers] == [PERIOD_US * k for k in range(11)]
+    last = p.answers[-1]
+    p.feed(p.vehicle.sample)                            # our answer was lost: the same state again
+    assert p.answers[-1] == last and len(p.answers) == 12
+    p.feed(sample(PERIOD_US * 3, p.vehicle.flight.last_ref.pos_m, landed=False))   # an old one
+    assert len(p.answers) == 12
+
+
+# -- failsafes ------------------------------------------------------------------------
+@pytest.mark.parametrize("timeout_s", [FS_SIM_TIMEOUT_S, 0.3])
+def test_simulator_silent_for_fs_sim_timeout_cuts_the_motors_disarms_and_aborts(timeout_s):
+    p = armed_in_flight("takeoff", FS_SIM_TIMEOUT=timeout_s)
+    p.follow(100)
+    p.tick(timeout_s * 0.9)
+    assert p.vehicle.flight is not None and p.vehicle.armed            # not yet
+    p.tick(timeout_s * 0.2)
+    assert p.vehicle.flight is None and not p.vehicle.armed
+    (flight, _), = p.ended
+    assert flight.outcome is Outcome.SIM_LOST and flight.controls == (0.0, 0.0, 0.0, 0.0)
+    assert any("simulator link lost" in t and s == mav.MAV_SEVERITY_CRITICAL for t, s in p.texts)
+    summary = flight.summary()
+    assert not summary["completed"] and math.isfinite(summary["iae"])   # finite indices up to the event
+
+
+def test_simulator_silent_while_armed_on_the_ground_disarms():
+    p = Parts(HOP)
+    p.ready()
+    assert p.vehicle.arm(p.now) == ACCEPTED
+    p.tick(FS_SIM_TIMEOUT_S + 0.01)
+    assert not p.vehicle.armed and p.ended == []
+
+
+def test_crash_reported_by_the_simulator_disarms_and_marks_the_flight_crashed():
+    p = armed_in_flight("mission")
+    p.follow(200)
+    ref = p.vehicle.flight.last_ref.pos_m
+    p.feed(sample(p.vehicle.answered_us + PERIOD_US, ref, landed=True, crashed=True))
+    assert p.vehicle.flight is None and not p.vehicle.armed
+    (flight, _), = p.ended
+    assert flight.outcome is Outcome.CRASHED and flight.summary()["crashed"]
+
+
+def test_position_error_past_fs_pos_err_max_aborts_as_diverged():
+    p = armed_in_flight("mission", FS_POS_ERR_MAX=0.5)
+    p.follow(300)
+    x, y, z = p.vehicle.flight.last_ref.pos_m
+    p.feed(sample(p.vehicle.answered_us + PERIOD_US, (x + 0.6, y, z), landed=False))
+    (flight, _), = p.ended
+    assert flight.outcome is Outcome.DIVERGED_POSITION and flight.summary()["diverged"]
+    assert not p.vehicle.armed
+
+
+def test_flight_past_fs_time_max_aborts_as_diverged():
+    p = armed_in_flight("takeoff", FS_TIME_MAX=2.0)
+    p.follow(int(3.0 / (PERIOD_US * 1e-6)))
+    (flight, _), = p.ended
+    assert flight.outcome is Outcome.DIVERGED_TIME
+    assert 2.0 < flight.rows[-1][0] <= 2.0 + PERIOD_US * 1e-6 + 1e-9
+
+
+def fly_for(p: Parts, wall_s: float, dt_s: float = 0.05) -> None:
+    """``wall_s`` of wall time in flight, the simulator answering every ``dt_s`` and the
+    failsafes ticking between (as the shell's loop does)."""
+    for _ in range(round(wall_s / dt_s)):
+        p.follow(1, dt_s)
+        p.tick(0.0)
+
+
+def gcs_goes_silent(action: int) -> Parts:
+    p = armed_in_flight("mission", FS_GCS_ACTION=action)
+    p.vehicle.on_gcs_heard(p.now)
+    p.follow(int(2.5 / (PERIOD_US * 1e-6)))            # on the waypoint leg
+    assert p.vehicle.flight.kind != "land"
+    fly_for(p, FS_GCS_TIMEOUT_S * 0.9)
+    assert not p.texts_with("GCS link lost") and p.vehicle.flight is not None     # not yet
+    fly_for(p, FS_GCS_TIMEOUT_S * 0.2)
+    return p
+
+
+def test_ground_station_silent_for_fs_gcs_timeout_with_action_0_continues_the_mission():
+    p = gcs_goes_silent(0)
+    assert p.texts_with("GCS link lost: mission continues")
+    assert p.vehicle.sub_mode == SUB_MISSION and p.vehicle.flight.in_mission
+    p.follow_until(lambda: p.vehicle.flight is None)
+    assert p.ended[0][0].outcome is Outcome.COMPLETED
+
+
+def test_ground_station_silent_for_fs_gcs_timeout_with_action_1_lands_where_it_is():
+    p = gcs_goes_silent(1)
+    assert p.texts_with("GCS link lost: landing")
+    here = p.vehicle.flight.last_ref.pos_m
+    assert p.vehicle.sub_mode == SUB_LAND
+    p.follow(1)
+    assert p.vehicle.flight.kind == "land"
+    p.follow_until(lambda: p.vehicle.flight is None)
+    flight = p.ended[0][0]
+    assert flight.last_ref.pos_m[:2] == here[:2]          # straight down, not on to the mission's land item
+    assert flight.outcome is Outcome.LANDED_EARLY and not p.vehicle.armed
+
+
+def test_a_ground_station_heard_again_is_not_lost():
+    p = armed_in_flight("mission", FS_GCS_ACTION=1)
+    for _ in range(4):
+        p.vehicle.on_gcs_heard(p.now)
+        fly_for(p, FS_GCS_TIMEOUT_S * 0.6)
+    assert not p.texts_with("GCS link lost") and p.vehicle.sub_mode == SUB_MISSION
+    assert p.vehicle.flight is not None
+
+
+# -- mission progress --------------------------------------------------------------------
+def test_mission_progress_reports_each_item_reached_once_and_the_current_item():
+    square = [TAKEOFF, wp(4.0), M.Item(M.NAV_WAYPOINT, M.FRAME_LOCAL_ENU, x=4.0, y=1.0, z=1.0),
+              M.Item(M.DO_CHANGE_SPEED, M.FRAME_MISSION, param2=0.5),
+              M.Item(M.NAV_WAYPOINT, M.FRAME_LOCAL_ENU, x=3.0, y=1.0, z=1.0),
+              M.Item(M.NAV_LAND, M.FRAME_LOCAL_ENU, x=3.0, y=1.0)]
+    p = armed_in_flight("mission", items=square)
+    currents = [p.missions.current]
+
+    def watch():
+        if p.missions.current != currents[-1]:
+            currents.append(p.missions.current)
+        return p.vehicle.flight is None
+    p.follow_until(watch)
+    assert p.ended[0][0].outcome is Outcome.COMPLETED
+    assert currents == sorted(set(currents)) and currents[0] == 0 and currents[-1] == 5   # on to the land item
+    assert p.reached == sorted(set(p.reached)) == [s for s in range(5) if s in p.reached]
+    assert {0, 1, 2, 4} <= set(p.reached)                                 # every nav item before the land
+    sent_current = [m.seq for m in p.sent if m.get_type() == "MISSION_CURRENT"]
+    assert sent_current == currents[1:]                                   # each change published at once
+
+
+def test_arming_in_mission_mode_starts_at_the_current_item():
+    items = [TAKEOFF, wp(4.0), M.Item(M.NAV_WAYPOINT, M.FRAME_LOCAL_ENU, x=4.0, y=1.0, z=1.0), LAND]
+    p = Parts(items)
+    p.ready()
+    assert p.missions.set_current(2)
+    assert p.vehicle.set_mode(SUB_MISSION) and p.vehicle.arm(p.now) == ACCEPTED
+    p.follow(1)
+    assert p.vehicle.flight.seq == 2 and p.missions.current == 2
+
+
+# -- reset -----------------------------------------------------------------------------
+def test_reset_is_refused_while_armed():
+    p = Parts(HOP)
+    p.ready()
+    assert p.vehicle.arm(p.now) == ACCEPTED
+    assert p.vehicle.request_reset(p.now, object()) == TEMPORARILY_REJECTED
+    assert p.resets == 0
+
+
+def test_reset_when_disarmed_is_acknowledged_once_the_simulator_is_back_at_t0_keeping_mission_and_parameters():
+    p = Parts(HOP, MIS_CRUISE_SPD=0.75)
+    p.ready()
+    src = type("Src", (), {"get_srcSystem": lambda self: 245, "get_srcComponent": lambda self: 190})()
+    assert p.vehicle.request_reset(p.now, src) is None                # acknowledged later
+    assert p.resets == 1 and not [m for m in p.sent if m.get_type() == "COMMAND_ACK"]
+    p.vehicle.on_sim_reset_ack(ACCEPTED)
+    p.feed(sample(0), dt_s=0.01)
+    ack, = [m for m in p.sent if m.get_type() == "COMMAND_ACK"]
+    assert (ack.command, ack.result) == (mav.MAV_CMD_PREFLIGHT_REBOOT_SHUTDOWN, ACCEPTED)
+    assert (ack.target_system, ack.target_component) == (245, 190)
+    assert p.missions.items == HOP and p.store.values["MIS_CRUISE_SPD"] == 0.75
+    assert p.vehicle.arm(p.now) == ACCEPTED
+
+
+def test_a_reset_the_simulator_never_answers_is_still_acknowledged():
+    p = Parts(HOP)
+    p.ready()
+    src = type("Src", (), {"get_srcSystem": lambda self: 245, "get_srcComponent": lambda self: 190})()
+    assert p.vehicle.request_reset(p.now, src) is None
+    p.tick(10.0)
+    ack, = [m for m in p.sent if m.get_type() == "COMMAND_ACK"]
+    assert ack.result == mav.MAV_RESULT_FAILED
+
+
+# -- the same bits as the harness -------------------------------------------------------
+def test_a_mission_flown_through_the_state_machine_logs_the_harness_bits():
+    from harness.closed_loop import fly_mission
+    from sitl import telemetry
+    from sitl.world import SimVehicle
+
+    p = Parts(HOP)
+    sim = SimVehicle(VEHICLE, start_position_m=START_ENU)
+    rng = telemetry.noise_generator(sim)
+    p.feed(telemetry.sample(sim, 0, rng))
+    assert p.vehicle.set_mode(SUB_MISSION) and p.vehicle.arm(p.now) == ACCEPTED
+    while p.vehicle.flight is not None:               # the simulator's side of the lockstep, in process
+        t_us, controls = p.answers[-1]
+        sim.advance(telemetry.rotor_command(sim, controls), PERIOD_US * 1e-6)
+        p.feed(telemetry.sample(sim, t_us + PERIOD_US, rng))
+    (flight, _), = p.ended
+    assert flight.outcome is Outcome.COMPLETED
+    reference = fly_mission(VEHICLE, VEHICLE, Parts(HOP).store, HOP, HOME, start_position_m=START_ENU)
+    assert np.array_equal(np.array(flight.rows), np.array(reference.rows))
