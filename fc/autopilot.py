@@ -40,6 +40,7 @@ from quadlib.vehicle import VehicleParams
 
 SIM_HEARTBEAT_S = 0.5
 CHORES_S = 0.001   # telemetry, mission protocol, failsafes and the GCS socket: 1 kHz is plenty
+LINKS = {"sim": "simulator", "gcs": "ground stations"}
 
 
 @dataclass
@@ -76,7 +77,7 @@ class Autopilot:
     """The process: two UDP sockets and the loop around the parts that hold the logic."""
 
     def __init__(self, model_params: VehicleParams, store: ParamStore, opt: Options, log=sys.stderr):
-        self.params, self.opt, self.log = store, opt, log
+        self.opt, self.log = opt, log
         self.running = True
         self.counts: Counter = Counter()    # send and receive errors, by kind
         self._warned: set = set()
@@ -197,13 +198,13 @@ class Autopilot:
                 self.tele.run_due(now)
                 self.missions.poll(now)
                 vehicle.tick(now)
-                self._drain(self.gcs_sock, self._on_gcs, "recv_gcs")
+                self._drain(self.gcs_sock, self._on_gcs, "gcs")
                 next_chores = now + CHORES_S
             if vehicle.flight is not None:  # lockstep: the next state is due within microseconds
                 try:
                     got = recv_blocking(sim_sock) if blocking else recv_spinning(sim_sock, self.opt.spin_s)
                 except OSError as exc:
-                    self.warn("recv_sim", f"cannot receive from the simulator: {exc.strerror or exc}")
+                    self._recv_error("sim", exc)
                     got = None
                 if got is not None:
                     self._on_sim(*got)
@@ -211,20 +212,27 @@ class Autopilot:
             wait = max(0.0, min(self.tele.next_due() - now, 0.02))
             ready, _, _ = select.select([sim_sock, self.gcs_sock], [], [], wait)
             if sim_sock in ready:
-                self._drain(sim_sock, self._on_sim, "recv_sim")
+                self._drain(sim_sock, self._on_sim, "sim")
             if self.gcs_sock in ready:
-                self._drain(self.gcs_sock, self._on_gcs, "recv_gcs")
+                self._drain(self.gcs_sock, self._on_gcs, "gcs")
 
-    def _drain(self, sock, handler, kind: str) -> None:
+    def _drain(self, sock, handler, link: str) -> None:
+        """Up to 64 waiting datagrams of ``link`` ('sim' or 'gcs') to ``handler``."""
         for _ in range(64):
             try:
                 data, addr = sock.recvfrom(65536, socket.MSG_DONTWAIT)
             except BlockingIOError:
                 return
-            except OSError as exc:   # e.g. ICMP port unreachable from a peer that went away
-                self.warn(kind, f"cannot receive ({kind}): {exc.strerror or exc}")
+            except OSError as exc:
+                self._recv_error(link, exc)
                 return
             handler(data, addr)
+
+    def _recv_error(self, link: str, exc: OSError) -> None:
+        if isinstance(exc, ConnectionRefusedError):   # an ICMP port unreachable for something we sent
+            self.warn(f"refused_{link}", f"a datagram to the {LINKS[link]} was refused (nobody listening there)")
+        else:
+            self.warn(f"recv_{link}", f"cannot receive from the {LINKS[link]}: {exc.strerror or exc}")
 
     # -- simulator link --------------------------------------------------------------
     def _on_sim(self, data: bytes, addr) -> None:
