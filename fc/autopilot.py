@@ -95,6 +95,7 @@ class Autopilot:
             flight_ended=self._report_flight, ack=self._ack)
         self.tele = Telemetry(self.mav, self.send_gcs, self.vehicle, self.missions, opt.home, opt.instance)
         self.commands = CommandTable(self.vehicle, self.missions, self.tele, self._ack)
+        self.services = (self.missions, self.param_server, self.commands)   # each: handle(msg, now) -> bool
         self.last_log: Path | None = None
 
     # -- sockets -------------------------------------------------------------------
@@ -270,13 +271,6 @@ class Autopilot:
             if target not in (None, 0, self.opt.system_id):
                 continue
             now = time.monotonic()
-            if self.missions.handle(m, now) or self.param_server.handle(m):
-                continue
-            k = m.get_type()
-            if k == "COMMAND_LONG":
-                self.commands.handle(m.command, (m.param1, m.param2, m.param3, m.param4, m.param5, m.param6,
-                                                 m.param7), m, now)
-            elif k == "COMMAND_INT":
-                self.commands.handle(m.command, (m.param1, m.param2, m.param3, m.param4, m.x, m.y, m.z), m, now)
-            elif k == "SET_MODE":
-                self.commands.set_mode_message(m.base_mode, m.custom_mode)
+            for service in self.services:
+                if service.handle(m, now):
+                    break

@@ -9,6 +9,7 @@ tested directly (tests/fc/test_commands.py).
 from __future__ import annotations
 
 import math
+from typing import NamedTuple
 
 from pymavlink.dialects.v20 import common as mav
 
@@ -21,13 +22,22 @@ FORCE_ARM_MAGIC = 21196          # COMPONENT_ARM_DISARM param2: arm without pre-
 DEFAULT_TAKEOFF_M = 2.0          # NAV_TAKEOFF without a usable altitude
 ACCEPTED, DENIED = mav.MAV_RESULT_ACCEPTED, mav.MAV_RESULT_DENIED
 TEMPORARILY_REJECTED, UNSUPPORTED = mav.MAV_RESULT_TEMPORARILY_REJECTED, mav.MAV_RESULT_UNSUPPORTED
+AMSL_FRAMES = {mav.MAV_FRAME_GLOBAL, mav.MAV_FRAME_GLOBAL_INT}   # COMMAND_INT frames whose z is above mean sea level
+
+
+class Command(NamedTuple):
+    """One COMMAND_LONG or COMMAND_INT as a handler sees it."""
+
+    id: int                 # MAV_CMD
+    params: tuple           # param1..param7; COMMAND_INT's x, y (int) and z are the last three
+    frame: int | None       # COMMAND_INT's MAV_FRAME; None for COMMAND_LONG
+    src: object             # the message (its sender is acknowledged)
 
 
 class CommandTable:
-    """A handler takes (params, src, now): ``params`` the seven parameters (COMMAND_INT's
-    x, y, z as the last three), ``src`` the message (its sender is acknowledged), ``now`` the
-    wall time in s. It returns a MAV_RESULT, None when the acknowledgement comes later (the
-    reset's), or (result, what to do once acknowledged)."""
+    """A handler takes (command, now): a ``Command`` and the wall time in s. It returns a
+    MAV_RESULT, None when the acknowledgement comes later (the reset's), or (result, what to
+    do once acknowledged)."""
 
     def __init__(self, vehicle: VehicleStateMachine, missions: MissionServer, telemetry: Telemetry, ack):
         self.vehicle, self.missions, self.tele, self.ack = vehicle, missions, telemetry, ack
@@ -40,24 +50,39 @@ class CommandTable:
             mav.MAV_CMD_DO_SET_STANDARD_MODE: self._standard_mode,
             mav.MAV_CMD_DO_SET_MISSION_CURRENT: self._set_current,
             mav.MAV_CMD_SET_MESSAGE_INTERVAL: self._interval,
-            mav.MAV_CMD_REQUEST_MESSAGE: lambda p, src, now: self._request(int(p[0])),
+            mav.MAV_CMD_REQUEST_MESSAGE: lambda c, now: self._request(int(c.params[0])),
             mav.MAV_CMD_REQUEST_AUTOPILOT_CAPABILITIES:
-                lambda p, src, now: self._request(mav.MAVLINK_MSG_ID_AUTOPILOT_VERSION),
-            mav.MAV_CMD_GET_HOME_POSITION: lambda p, src, now: self._request(mav.MAVLINK_MSG_ID_HOME_POSITION),
+                lambda c, now: self._request(mav.MAVLINK_MSG_ID_AUTOPILOT_VERSION),
+            mav.MAV_CMD_GET_HOME_POSITION: lambda c, now: self._request(mav.MAVLINK_MSG_ID_HOME_POSITION),
             mav.MAV_CMD_PREFLIGHT_REBOOT_SHUTDOWN: self._reboot,
         }
 
-    def handle(self, command: int, params: tuple, src, now: float) -> None:
-        handler = self.handlers.get(command)
+    def handle(self, msg, now: float) -> bool:
+        """Serve COMMAND_LONG, COMMAND_INT or SET_MODE; False if ``msg`` is none of them."""
+        kind = msg.get_type()
+        if kind == "COMMAND_LONG":
+            self.execute(Command(msg.command, (msg.param1, msg.param2, msg.param3, msg.param4, msg.param5,
+                                               msg.param6, msg.param7), None, msg), now)
+        elif kind == "COMMAND_INT":
+            self.execute(Command(msg.command, (msg.param1, msg.param2, msg.param3, msg.param4, msg.x, msg.y,
+                                               msg.z), msg.frame, msg), now)
+        elif kind == "SET_MODE":
+            self.set_mode_message(msg.base_mode, msg.custom_mode)
+        else:
+            return False
+        return True
+
+    def execute(self, c: Command, now: float) -> None:
+        handler = self.handlers.get(c.id)
         if handler is None:
-            self.ack(command, UNSUPPORTED, src)
+            self.ack(c.id, UNSUPPORTED, c.src)
             return
-        result = handler(params, src, now)
+        result = handler(c, now)
         after = None
         if isinstance(result, tuple):
             result, after = result
         if result is not None:
-            self.ack(command, result, src)
+            self.ack(c.id, result, c.src)
         if after is not None:
             after()
 
@@ -67,7 +92,8 @@ class CommandTable:
             self.vehicle.set_mode(modes.sub_of(custom_mode))
 
     # -- handlers ------------------------------------------------------------------
-    def _arm(self, p, src, now):
+    def _arm(self, c, now):
+        p = c.params
         force = p[1] == FORCE_ARM_MAGIC
         if p[0] == 1:
             return self.vehicle.arm(now, force)
@@ -75,36 +101,41 @@ class CommandTable:
             return self.vehicle.disarm(force)
         return DENIED
 
-    def _mission_start(self, p, src, now):
-        return self.vehicle.start_mission(int(p[0]) if math.isfinite(p[0]) else 0)
+    def _mission_start(self, c, now):
+        first = c.params[0]
+        return self.vehicle.start_mission(int(first) if math.isfinite(first) else 0)
 
-    def _takeoff(self, p, src, now):
-        alt = p[6] if math.isfinite(p[6]) and p[6] > 0 else DEFAULT_TAKEOFF_M
-        return self.vehicle.takeoff(alt)
+    def _takeoff(self, c, now):
+        """param7 / z is the altitude: above mean sea level for COMMAND_LONG, as PX4 reads it
+        (and QGroundControl sends home AMSL + the height), and for COMMAND_INT in a global
+        frame; above home in a relative one."""
+        z = c.params[6]
+        height = z - self.vehicle.home.alt_m if c.frame is None or c.frame in AMSL_FRAMES else z
+        return self.vehicle.takeoff(height if math.isfinite(height) and height > 0 else DEFAULT_TAKEOFF_M)
 
-    def _land(self, p, src, now):
+    def _land(self, c, now):
         return ACCEPTED if self.vehicle.set_mode(modes.SUB_LAND) else TEMPORARILY_REJECTED
 
-    def _set_mode(self, p, src, now):
-        base, main, sub = int(p[0]), int(p[1]), int(p[2])
+    def _set_mode(self, c, now):
+        base, main, sub = int(c.params[0]), int(c.params[1]), int(c.params[2])
         if base & mav.MAV_MODE_FLAG_CUSTOM_MODE_ENABLED and main == modes.MAIN_AUTO and sub in modes.SUB_NAMES:
             return ACCEPTED if self.vehicle.set_mode(sub) else DENIED
         return DENIED
 
-    def _standard_mode(self, p, src, now):
-        sub = modes.STANDARD_MODES.get(int(p[0]))
+    def _standard_mode(self, c, now):
+        sub = modes.STANDARD_MODES.get(int(c.params[0]))
         if sub is None:
             return UNSUPPORTED
         return ACCEPTED if self.vehicle.set_mode(sub) else DENIED
 
-    def _set_current(self, p, src, now):
-        ok = self.missions.set_current(int(p[0]))
+    def _set_current(self, c, now):
+        ok = self.missions.set_current(int(c.params[0]))
         if ok:
             self.tele.send_now(mav.MAVLINK_MSG_ID_MISSION_CURRENT)
         return ACCEPTED if ok else DENIED
 
-    def _interval(self, p, src, now):
-        return ACCEPTED if self.tele.set_interval(int(p[0]), p[1]) else DENIED
+    def _interval(self, c, now):
+        return ACCEPTED if self.tele.set_interval(int(c.params[0]), c.params[1]) else DENIED
 
     def _request(self, msg_id: int):
         """The message follows its COMMAND_ACK, as the REQUEST_MESSAGE spec asks."""
@@ -112,8 +143,8 @@ class CommandTable:
             return DENIED
         return ACCEPTED, lambda: self.tele.send_now(msg_id)
 
-    def _reboot(self, p, src, now):
+    def _reboot(self, c, now):
         """param1 = 1: reset the simulated vehicle to its initial state (see README)."""
-        if int(p[0]) != 1:
+        if int(c.params[0]) != 1:
             return UNSUPPORTED
-        return self.vehicle.request_reset(now, src)
+        return self.vehicle.request_reset(now, c.src)

@@ -81,8 +81,9 @@ class ParamServer:
     def __init__(self, store: ParamStore, mav_codec, send, text):
         self.store, self.mav, self.send, self.text = store, mav_codec, send, text
 
-    def handle(self, msg) -> bool:
-        """Serve a parameter-protocol message; False if it is not one."""
+    def handle(self, msg, now: float | None = None) -> bool:
+        """Serve a parameter-protocol message; False if it is not one (``now``: unused, the
+        protocol has no timeouts on this side)."""
         kind = msg.get_type()
         if kind == "PARAM_REQUEST_LIST":
             for index in range(len(PARAMS)):

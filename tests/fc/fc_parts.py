@@ -118,17 +118,9 @@ class Parts:
         """A ground-station message, dispatched as fc.autopilot does; returns what was sent back."""
         before = len(self.sent)
         self.vehicle.on_gcs_heard(self.now)
-        if self.missions.handle(msg, self.now) or self.param_server.handle(msg):
-            return self.sent[before:]
-        k = msg.get_type()
-        if k == "COMMAND_LONG":
-            p = (msg.param1, msg.param2, msg.param3, msg.param4, msg.param5, msg.param6, msg.param7)
-            self.commands.handle(msg.command, p, msg, self.now)
-        elif k == "COMMAND_INT":
-            self.commands.handle(msg.command, (msg.param1, msg.param2, msg.param3, msg.param4, msg.x, msg.y, msg.z),
-                                 msg, self.now)
-        elif k == "SET_MODE":
-            self.commands.set_mode_message(msg.base_mode, msg.custom_mode)
+        for service in (self.missions, self.param_server, self.commands):
+            if service.handle(msg, self.now):
+                break
         return self.sent[before:]
 
     def command(self, cmd: int, *params: float) -> int:

@@ -13,7 +13,7 @@ import pytest
 from pymavlink.dialects.v20 import common as mav
 
 from quadlib.modes import SUB_LAND, SUB_LOITER, SUB_MISSION, SUB_TAKEOFF
-from tests.fc.fc_parts import GCS, HOP, Parts, command, sample, wire
+from tests.fc.fc_parts import GCS, HOME, HOP, START_ENU, Parts, command, sample, wire
 
 ACCEPTED, DENIED, UNSUPPORTED = mav.MAV_RESULT_ACCEPTED, mav.MAV_RESULT_DENIED, mav.MAV_RESULT_UNSUPPORTED
 TEMPORARILY_REJECTED = mav.MAV_RESULT_TEMPORARILY_REJECTED
@@ -81,26 +81,53 @@ def test_arm_with_a_param1_other_than_0_or_1_is_denied(p):
     assert p.command(ARM, 2) == DENIED and not p.vehicle.armed
 
 
+def takeoff_long(p, height_m):
+    """NAV_TAKEOFF by COMMAND_LONG: param7 AMSL, as PX4 reads it and QGroundControl sends it."""
+    return p.command(mav.MAV_CMD_NAV_TAKEOFF, 0, 0, 0, math.nan, math.nan, math.nan, HOME.alt_m + height_m)
+
+
 def test_disarm_in_the_air_is_denied_and_21196_forces_it(p):
     assert p.command(ARM, 1, FORCE) == ACCEPTED
-    assert p.command(mav.MAV_CMD_NAV_TAKEOFF, 0, 0, 0, math.nan, 0, 0, 1.0) == ACCEPTED
+    assert takeoff_long(p, 1.0) == ACCEPTED
     p.follow(100)
     assert p.command(ARM, 0) == DENIED and p.vehicle.armed
     assert p.command(ARM, 0, FORCE) == ACCEPTED and not p.vehicle.armed
 
 
-def test_nav_takeoff_is_rejected_disarmed_and_climbs_to_param7_armed(p):
-    assert p.command(mav.MAV_CMD_NAV_TAKEOFF, 0, 0, 0, math.nan, 0, 0, 1.5) == TEMPORARILY_REJECTED
+def climbs_to(p, height_m):
+    p.follow(int((height_m / 0.5 + 1.0) / 0.004))      # at MIS_TAKEOFF_SPD's 0.5 m/s, and a second more
+    ref = p.vehicle.flight.last_ref
+    return ref.pos_m == (START_ENU[0], START_ENU[1], height_m) and ref.vel_m_s == (0.0, 0.0, 0.0)
+
+
+def test_nav_takeoff_is_rejected_disarmed(p):
+    assert takeoff_long(p, 1.5) == TEMPORARILY_REJECTED and p.vehicle.flight is None
+
+
+def test_nav_takeoff_by_command_long_climbs_to_param7_above_mean_sea_level(p):
     assert p.command(ARM, 1, FORCE) == ACCEPTED
-    assert p.command(mav.MAV_CMD_NAV_TAKEOFF, 0, 0, 0, math.nan, 0, 0, 1.5) == ACCEPTED
+    assert takeoff_long(p, 1.5) == ACCEPTED
     assert p.heartbeat().custom_mode == px4(SUB_TAKEOFF)
-    p.follow(2000)
-    assert p.vehicle.flight.last_ref.pos_m[2] == 1.5
+    assert climbs_to(p, 1.5)
+
+
+@pytest.mark.parametrize("frame,amsl", [(mav.MAV_FRAME_GLOBAL_RELATIVE_ALT, False), (mav.MAV_FRAME_GLOBAL, True),
+                                        (mav.MAV_FRAME_GLOBAL_RELATIVE_ALT_INT, False),
+                                        (mav.MAV_FRAME_GLOBAL_INT, True)])
+def test_nav_takeoff_by_command_int_climbs_to_z_in_its_frame(p, frame, amsl):
+    assert p.command(ARM, 1, FORCE) == ACCEPTED
+    z = HOME.alt_m + 1.5 if amsl else 1.5
+    no = 2**31 - 1                                        # x, y not set
+    msg = wire(mav.MAVLink(None).command_int_encode(1, 1, frame, mav.MAV_CMD_NAV_TAKEOFF, 0, 0, 0, 0, 0,
+                                                     math.nan, no, no, z))
+    ack, = acks(p.send(msg))
+    assert ack.result == ACCEPTED
+    assert climbs_to(p, 1.5)
 
 
 def test_nav_land_in_flight_lands(p):
     assert p.command(ARM, 1, FORCE) == ACCEPTED
-    assert p.command(mav.MAV_CMD_NAV_TAKEOFF, 0, 0, 0, math.nan, 0, 0, 1.0) == ACCEPTED
+    assert takeoff_long(p, 1.0) == ACCEPTED
     p.follow(800)
     assert p.command(mav.MAV_CMD_NAV_LAND) == ACCEPTED
     assert p.heartbeat().custom_mode == px4(SUB_LAND)
