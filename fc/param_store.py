@@ -17,6 +17,7 @@ from quadlib.simlink import f32
 
 INDEX: dict[str, int] = {p.name: i for i, p in enumerate(PARAMS)}   # param_id → param_index
 
+
 class ParamStore:
     def __init__(self, controller: str, gains_path: str | Path | None = None):
         self.values: dict[str, float] = {p.name: f32(p.default) for p in PARAMS if p.controller is None}
