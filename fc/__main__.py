@@ -3,10 +3,11 @@ from __future__ import annotations
 
 import argparse
 import math
+import socket
 import sys
 from pathlib import Path
 
-from fc.autopilot import Autopilot, Options, parse_endpoint, warm_up
+from fc.autopilot import Autopilot, InstanceBusy, Options, parse_endpoint, warm_up
 from fc.param_store import ParamStore
 from quadlib.config import ConfigError
 from quadlib.lifecycle import on_stop, pin_to_cpu
@@ -33,6 +34,8 @@ def main(argv=None) -> int:
     p.add_argument("--cpu", type=int, help="run on this CPU only, waiting on the socket without spinning "
                                            "(give the simulator the same one: quadlib.spin)")
     p.add_argument("--log-dir", default="runs/fc", help="flight logs go to LOG_DIR/instanceI/ (default runs/fc)")
+    p.add_argument("--listen", default="127.0.0.1", metavar="ADDR",
+                   help="address the ground-station port binds (default loopback; 0.0.0.0 for every interface)")
     args = p.parse_args(argv)
     try:
         outs = [parse_endpoint(u) for u in args.out]
@@ -43,6 +46,10 @@ def main(argv=None) -> int:
             raise ValueError(f"--sysid {args.sysid} must be in 1..250")
         if not (args.control_hz > 0 and math.isfinite(args.control_hz)):
             raise ValueError(f"--control-hz must be positive, got {args.control_hz}")
+        try:
+            socket.inet_aton(args.listen)
+        except OSError:
+            raise ValueError(f"--listen {args.listen!r} is not an IPv4 address") from None
         if args.cpu is not None:
             pin_to_cpu(args.cpu)
         store = ParamStore(args.controller, args.gains)
@@ -52,9 +59,16 @@ def main(argv=None) -> int:
         return 2
     opt = Options(instance=args.instance, system_id=args.sysid, outs=outs, home=Home(lat, lon, alt),
                   log_dir=Path(args.log_dir), gcs_default=not args.no_default_gcs, control_hz=args.control_hz,
-                  spin_s=spin_for(args.cpu))
+                  spin_s=spin_for(args.cpu), listen=args.listen)
+    if not args.listen.startswith("127."):
+        print(f"fc: warning: listening on {args.listen}: any host that reaches this machine can command the "
+              f"vehicle (no MAVLink signing yet)", file=sys.stderr, flush=True)
     warm_up()  # before binding: a peer that reaches us never waits on the compiler
-    ap = Autopilot(model, store, opt)
+    try:
+        ap = Autopilot(model, store, opt)
+    except InstanceBusy as exc:
+        print(f"fc: {exc}", file=sys.stderr)
+        return 2
 
     on_stop(lambda: setattr(ap, "running", False), args.exit_with_parent)
     print(f"fc: instance {args.instance}, {args.controller}, simulator udp 127.0.0.1:{sim_port(args.instance)}, "

@@ -40,6 +40,8 @@ from quadlib.spin import SPIN_S, block_in_recv, recv_blocking, recv_spinning
 from quadlib.vehicle import VehicleParams
 
 SIM_HEARTBEAT_S = 0.5
+MAX_PEERS = 16        # ground stations learned by their datagrams, beside the fixed endpoints
+PEER_SILENCE_S = 10.0  # a learned ground station silent this long is no longer sent telemetry
 CHORES_S = 0.001   # telemetry, mission protocol, failsafes and the GCS socket: 1 kHz is plenty
 LINKS = {"sim": "simulator", "gcs": "ground stations"}
 
@@ -53,6 +55,7 @@ class Options:
     log_dir: Path = Path("runs/fc")
     gcs_default: bool = True                       # send to 127.0.0.1:14550+10I
     control_hz: float = 250.0                      # must match the simulator's
+    listen: str = "127.0.0.1"                      # the address the GCS socket binds (loopback unless asked)
     spin_s: float = SPIN_S                         # 0 when pinned to the simulator's CPU (quadlib.spin)
 
 
@@ -72,6 +75,10 @@ def parse_endpoint(url: str) -> tuple[str, int]:
     if len(parts) != 2 or not parts[1].isdigit() or not 0 < int(parts[1]) < 65536:
         raise ValueError(f"bad endpoint {url!r}: expected udp:HOST:PORT")
     return parts[0], int(parts[1])
+
+
+class InstanceBusy(RuntimeError):
+    """The instance's ports are taken: the process says so and exits."""
 
 
 class Autopilot:
@@ -95,7 +102,7 @@ class Autopilot:
             text=self.text, publish=self._publish, item_reached=self._item_reached,
             flight_ended=self._report_flight, ack=self._ack)
         self.tele = Telemetry(self.mav, self.send_gcs, self.vehicle, self.missions, opt.home, opt.instance)
-        self.commands = CommandTable(self.vehicle, self.missions, self.tele, self._ack)
+        self.commands = CommandTable(self.vehicle, self.missions, self.tele, self._ack, self.text)
         self.services = (self.missions, self.param_server, self.commands)   # each: handle(msg, now) -> bool
         self.last_log: Path | None = None
 
@@ -106,14 +113,19 @@ class Autopilot:
         self.sim_sock.bind(("127.0.0.1", 0))
         self.sim_sock.setblocking(False)
         self.gcs_sock = socket.socket(socket.AF_INET, socket.SOCK_DGRAM)
+        port = simlink.fc_port(self.opt.instance)
         try:
-            self.gcs_sock.bind(("0.0.0.0", simlink.fc_port(self.opt.instance)))
-        except OSError:
-            self.gcs_sock.bind(("0.0.0.0", 0))
+            self.gcs_sock.bind((self.opt.listen, port))
+        except OSError as exc:   # a second FC on this instance must not start on some other port
+            self.sim_sock.close()
+            self.gcs_sock.close()
+            raise InstanceBusy(f"instance {self.opt.instance}: cannot listen on udp {self.opt.listen}:{port} "
+                               f"({exc.strerror or exc}): is another flight controller running on it?") from None
         self.gcs_sock.setblocking(False)
-        self.endpoints: list[tuple] = list(self.opt.outs)
+        self.endpoints: list[tuple] = list(self.opt.outs)   # fixed: sent to whatever they say
         if self.opt.gcs_default:
             self.endpoints.insert(0, ("127.0.0.1", simlink.gcs_port(self.opt.instance)))
+        self.peers: dict[tuple, float] = {}   # learned: address → when last heard (bounded, forgotten when silent)
 
     def warn(self, kind: str, text: str) -> None:
         """Count an error of ``kind``; the first of each kind is told on stderr."""
@@ -124,7 +136,7 @@ class Autopilot:
 
     def send_gcs(self, msg) -> None:
         data = bytes(msg.pack(self.mav))
-        for ep in self.endpoints:
+        for ep in (*self.endpoints, *self.peers):
             try:
                 self.gcs_sock.sendto(data, ep)
             except OSError as exc:   # UDP telemetry is fire-and-forget, but not silently
@@ -198,6 +210,7 @@ class Autopilot:
                                                                        mav.MAV_AUTOPILOT_PX4, 0, 0, 0).pack(self.sim_mav)))
                     next_sim_hb = now + SIM_HEARTBEAT_S
                 self.tele.run_due(now)
+                self._forget_silent_peers(now)
                 self.missions.poll(now)
                 vehicle.tick(now)
                 self._drain(self.gcs_sock, self._on_gcs, "gcs")
@@ -264,14 +277,30 @@ class Autopilot:
         msgs, _ = simlink.parse_datagram(self.mav, data)
         if not msgs:
             return
+        now = time.monotonic()
         if addr not in self.endpoints:
-            self.endpoints.append(addr)
-        self.vehicle.on_gcs_heard(time.monotonic())
+            self._learn_peer(addr, now)
+        self.vehicle.on_gcs_heard(now)
         for m in msgs:
             target = getattr(m, "target_system", None)
             if target not in (None, 0, self.opt.system_id):
                 continue
-            now = time.monotonic()
-            for service in self.services:
-                if service.handle(m, now):
-                    break
+            try:
+                for service in self.services:
+                    if service.handle(m, now):
+                        break
+            except Exception as exc:  # noqa: BLE001 — the last line of defence: one datagram never ends a flight
+                self.warn("handler_error", f"a {m.get_type()} from {addr[0]}:{addr[1]} raised "
+                                           f"{type(exc).__name__}: {exc}; it was dropped")
+
+    def _learn_peer(self, addr, now: float) -> None:
+        """Telemetry goes to whoever talks to us, as PX4 does, but to at most MAX_PEERS of them,
+        the most recently heard (the dict is kept in the order they were last heard)."""
+        self.peers.pop(addr, None)
+        self.peers[addr] = now
+        while len(self.peers) > MAX_PEERS:
+            del self.peers[next(iter(self.peers))]
+
+    def _forget_silent_peers(self, now: float) -> None:
+        while self.peers and next(iter(self.peers.values())) < now - PEER_SILENCE_S:
+            del self.peers[next(iter(self.peers))]

@@ -18,11 +18,22 @@ from fc.state_machine import VehicleStateMachine
 from fc.telemetry import Telemetry
 from quadlib import modes
 
+class Refused(ValueError):
+    """A command field that is not what the command needs; the sentence says which."""
+
+
 FORCE_ARM_MAGIC = 21196          # COMPONENT_ARM_DISARM param2: arm without pre-arm checks, disarm in the air
 DEFAULT_TAKEOFF_M = 2.0          # NAV_TAKEOFF without a usable altitude
 ACCEPTED, DENIED = mav.MAV_RESULT_ACCEPTED, mav.MAV_RESULT_DENIED
 TEMPORARILY_REJECTED, UNSUPPORTED = mav.MAV_RESULT_TEMPORARILY_REJECTED, mav.MAV_RESULT_UNSUPPORTED
 AMSL_FRAMES = {mav.MAV_FRAME_GLOBAL, mav.MAV_FRAME_GLOBAL_INT}   # COMMAND_INT frames whose z is above mean sea level
+
+
+def whole(value, lo: int, hi: int) -> int | None:
+    """A float field meant as an integer: the integer if it is one in [lo, hi], else None."""
+    if not (isinstance(value, (int, float)) and math.isfinite(value) and value == int(value) and lo <= value <= hi):
+        return None
+    return int(value)
 
 
 class Command(NamedTuple):
@@ -39,8 +50,9 @@ class CommandTable:
     MAV_RESULT, None when the acknowledgement comes later (the reset's), or (result, what to
     do once acknowledged)."""
 
-    def __init__(self, vehicle: VehicleStateMachine, missions: MissionServer, telemetry: Telemetry, ack):
-        self.vehicle, self.missions, self.tele, self.ack = vehicle, missions, telemetry, ack
+    def __init__(self, vehicle: VehicleStateMachine, missions: MissionServer, telemetry: Telemetry, ack,
+                 text=lambda message, severity=mav.MAV_SEVERITY_WARNING: None):
+        self.vehicle, self.missions, self.tele, self.ack, self.text = vehicle, missions, telemetry, ack, text
         self.handlers = {
             mav.MAV_CMD_COMPONENT_ARM_DISARM: self._arm,
             mav.MAV_CMD_MISSION_START: self._mission_start,
@@ -50,7 +62,7 @@ class CommandTable:
             mav.MAV_CMD_DO_SET_STANDARD_MODE: self._standard_mode,
             mav.MAV_CMD_DO_SET_MISSION_CURRENT: self._set_current,
             mav.MAV_CMD_SET_MESSAGE_INTERVAL: self._interval,
-            mav.MAV_CMD_REQUEST_MESSAGE: lambda c, now: self._request(int(c.params[0])),
+            mav.MAV_CMD_REQUEST_MESSAGE: lambda c, now: self._request(self._whole(c, 0, 0, 2 ** 24 - 1)),
             mav.MAV_CMD_REQUEST_AUTOPILOT_CAPABILITIES:
                 lambda c, now: self._request(mav.MAVLINK_MSG_ID_AUTOPILOT_VERSION),
             mav.MAV_CMD_GET_HOME_POSITION: lambda c, now: self._request(mav.MAVLINK_MSG_ID_HOME_POSITION),
@@ -72,12 +84,23 @@ class CommandTable:
             return False
         return True
 
+    def _whole(self, c: Command, i: int, lo: int, hi: int) -> int:
+        """param{i+1} of ``c`` as an integer in [lo, hi], or the command is refused (Refused)."""
+        v = whole(c.params[i], lo, hi)
+        if v is None:
+            raise Refused(f"command {c.id}: param{i + 1} = {c.params[i]!r} is not an integer in [{lo}, {hi}]")
+        return v
+
     def execute(self, c: Command, now: float) -> None:
         handler = self.handlers.get(c.id)
         if handler is None:
             self.ack(c.id, UNSUPPORTED, c.src)
             return
-        result = handler(c, now)
+        try:
+            result = handler(c, now)
+        except Refused as why:
+            self.text(f"{why}: refused", mav.MAV_SEVERITY_WARNING)
+            result = DENIED
         after = None
         if isinstance(result, tuple):
             result, after = result
@@ -86,7 +109,7 @@ class CommandTable:
         if after is not None:
             after()
 
-    def set_mode_message(self, base_mode: int, custom_mode: int) -> None:
+    def set_mode_message(self, base_mode: int, custom_mode: int) -> None:  # integers on the wire
         """SET_MODE: PX4's custom mode, AUTO sub modes only."""
         if base_mode & mav.MAV_MODE_FLAG_CUSTOM_MODE_ENABLED and modes.main_of(custom_mode) == modes.MAIN_AUTO:
             self.vehicle.set_mode(modes.sub_of(custom_mode))
@@ -117,25 +140,25 @@ class CommandTable:
         return ACCEPTED if self.vehicle.set_mode(modes.SUB_LAND) else TEMPORARILY_REJECTED
 
     def _set_mode(self, c, now):
-        base, main, sub = int(c.params[0]), int(c.params[1]), int(c.params[2])
+        base, main, sub = self._whole(c, 0, 0, 255), self._whole(c, 1, 0, 255), self._whole(c, 2, 0, 255)
         if base & mav.MAV_MODE_FLAG_CUSTOM_MODE_ENABLED and main == modes.MAIN_AUTO and sub in modes.SUB_NAMES:
             return ACCEPTED if self.vehicle.set_mode(sub) else DENIED
         return DENIED
 
     def _standard_mode(self, c, now):
-        sub = modes.STANDARD_MODES.get(int(c.params[0]))
+        sub = modes.STANDARD_MODES.get(self._whole(c, 0, 0, 255))
         if sub is None:
             return UNSUPPORTED
         return ACCEPTED if self.vehicle.set_mode(sub) else DENIED
 
     def _set_current(self, c, now):
-        ok = self.missions.set_current(int(c.params[0]))
+        ok = self.missions.set_current(self._whole(c, 0, 0, 65535))
         if ok:
             self.tele.send_now(mav.MAVLINK_MSG_ID_MISSION_CURRENT)
         return ACCEPTED if ok else DENIED
 
     def _interval(self, c, now):
-        return ACCEPTED if self.tele.set_interval(int(c.params[0]), c.params[1]) else DENIED
+        return ACCEPTED if self.tele.set_interval(self._whole(c, 0, 0, 2 ** 24 - 1), c.params[1]) else DENIED
 
     def _request(self, msg_id: int):
         """The message follows its COMMAND_ACK, as the REQUEST_MESSAGE spec asks."""
@@ -145,6 +168,6 @@ class CommandTable:
 
     def _reboot(self, c, now):
         """param1 = 1: reset the simulated vehicle to its initial state (see README)."""
-        if int(c.params[0]) != 1:
+        if whole(c.params[0], 0, 3) != 1:
             return UNSUPPORTED
         return self.vehicle.request_reset(now, c.src)

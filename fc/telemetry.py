@@ -64,6 +64,8 @@ class Telemetry:
         """MAV_CMD_SET_MESSAGE_INTERVAL: −1 off, 0 default, else µs."""
         if msg_id not in self.builders or not math.isfinite(interval_us):
             return False
+        if msg_id == mav.MAVLINK_MSG_ID_HEARTBEAT and (interval_us == -1 or interval_us > 1e6):
+            return False   # ground stations find the vehicle by it: never off, never under 1 Hz
         if interval_us == -1:
             self.interval.pop(msg_id, None)
             self.due.pop(msg_id, None)
@@ -74,7 +76,7 @@ class Telemetry:
             else:
                 self.interval.pop(msg_id, None)
                 self.due.pop(msg_id, None)
-        elif interval_us > 0:
+        elif interval_us >= 1000:   # at most 1 kHz
             self.interval[msg_id] = interval_us * 1e-6
             self.due[msg_id] = 0.0
         else:

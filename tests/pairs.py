@@ -58,8 +58,10 @@ def pair(instance: int, tmp_path, sim_args=(), fc_args=(), connect=True):
     finally:
         if link is not None:
             link.close()
-        stop(fc)
+        fc_err = stop(fc)
         stop(sim)
+    # the FC's last line of defence catches what a handler raised and flies on; a test fails on it
+    assert "handler_error" not in fc_err, fc_err
 
 
 def figure8_items(points: int = 64, speed: float = 1.0) -> list[M.Item]:

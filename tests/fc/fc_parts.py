@@ -87,7 +87,7 @@ class Parts:
             reset_sim=self._reset_sim, text=self.text, publish=self._publish, item_reached=self.reached.append,
             flight_ended=lambda flight, n: self.ended.append((flight, n)), ack=self.ack)
         self.tele = Telemetry(self.mav, self.sent.append, self.vehicle, self.missions, HOME, 0, clock=lambda: self.now)
-        self.commands = CommandTable(self.vehicle, self.missions, self.tele, self.ack)
+        self.commands = CommandTable(self.vehicle, self.missions, self.tele, self.ack, self.text)
 
     # -- the callbacks -------------------------------------------------------------
     def text(self, message: str, severity: int = mav.MAV_SEVERITY_INFO) -> None:

@@ -1,0 +1,154 @@
+"""GIVEN a real sitl + fc pair WHEN hostile or careless peers on this machine talk to it —
+thousands of malformed datagrams (tests/fuzzing.py, seeded), NaN in every command, a second
+flight controller on the same instance, a crowd of senders — THEN the FC never dies, answers
+each bad command with its refusal, listens on loopback only, refuses to start twice on one
+instance, sends telemetry to a bounded set of peers, and flies afterwards (and, for the
+datagrams that do not command, during the fuzzing) the same bits as a clean flight."""
+from __future__ import annotations
+
+import math
+import socket
+import subprocess
+import sys
+import threading
+import time
+from collections import Counter
+
+import numpy as np
+import pytest
+from pymavlink.dialects.v20 import common as mav
+
+from fc.autopilot import MAX_PEERS
+from fc.param_store import ParamStore
+from harness.closed_loop import fly_mission
+from quadlib import flightlog
+from quadlib import mission as M
+from quadlib.simlink import fc_port, sim_port
+from quadlib.vehicle import load_vehicle
+from tests.fuzzing import KINDS, datagrams
+from tests.pairs import claimed, hop_items, pair
+
+IDLE_DATAGRAMS, FLIGHT_DATAGRAMS = 6000, 3000
+
+
+@pytest.fixture(scope="module")
+def fcpair(tmp_path_factory):
+    with claimed() as instance, pair(instance, tmp_path_factory.mktemp("logs")) as (link, sim, fc):
+        yield link, fc, instance
+
+
+def clean_hop():
+    v = load_vehicle()
+    return np.array(fly_mission(v, v, ParamStore("smc"), hop_items(), M.Home()).rows)
+
+
+def fly(link):
+    link.reset_vehicle()
+    assert link.upload(hop_items()) == M.ACCEPTED
+    rep = link.fly_mission(timeout_s=60)
+    return flightlog.read(rep.log_path)[0]
+
+
+def test_the_ground_station_port_listens_on_loopback_only(fcpair):
+    _, _, instance = fcpair
+    port = f"{fc_port(instance):04X}"
+    rows = [ln.split() for ln in open("/proc/net/udp").read().splitlines()[1:]]
+    local = [r[1] for r in rows if r[1].endswith(":" + port)]
+    assert local == ["0100007F:" + port]          # 127.0.0.1, not 0.0.0.0
+
+
+def test_a_second_flight_controller_on_a_busy_instance_is_refused_in_one_line(fcpair, tmp_path):
+    _, _, instance = fcpair
+    r = subprocess.run([sys.executable, "-m", "fc", "--instance", str(instance), "--log-dir", str(tmp_path)],
+                       capture_output=True, text=True, timeout=120)
+    assert r.returncode == 2 and r.stderr.count("\n") == 1 and "another flight controller" in r.stderr, r.stderr
+
+
+@pytest.mark.parametrize("cmd, field", [(mav.MAV_CMD_DO_SET_MODE, 0), (mav.MAV_CMD_DO_SET_STANDARD_MODE, 0),
+                                        (mav.MAV_CMD_SET_MESSAGE_INTERVAL, 0), (mav.MAV_CMD_REQUEST_MESSAGE, 0),
+                                        (mav.MAV_CMD_DO_SET_MISSION_CURRENT, 0),
+                                        (mav.MAV_CMD_PREFLIGHT_REBOOT_SHUTDOWN, 0)])
+@pytest.mark.parametrize("bad", [math.nan, math.inf], ids=["nan", "inf"])
+def test_a_non_finite_command_field_is_refused_and_the_fc_lives(fcpair, cmd, field, bad):
+    link, fc, _ = fcpair
+    params = [1.0] * 7
+    params[field] = bad
+    result = link.command(cmd, *params)
+    assert result in (mav.MAV_RESULT_DENIED, mav.MAV_RESULT_UNSUPPORTED) and fc.poll() is None
+
+
+def test_heartbeat_off_is_refused_and_it_keeps_beating(fcpair):
+    link, _, _ = fcpair
+    assert link.command(mav.MAV_CMD_SET_MESSAGE_INTERVAL, mav.MAVLINK_MSG_ID_HEARTBEAT, -1) == mav.MAV_RESULT_DENIED
+    t0 = time.monotonic()
+    assert link.wait(lambda m: m.get_type() == "HEARTBEAT" and m.get_srcComponent() == 1, 2.5) is not None
+    assert time.monotonic() - t0 < 2.5
+
+
+def test_telemetry_goes_to_the_most_recent_peers_only(fcpair):
+    _, _, instance = fcpair
+    socks = []
+    for _ in range(MAX_PEERS + 4):
+        s = socket.socket(socket.AF_INET, socket.SOCK_DGRAM)
+        s.bind(("127.0.0.1", 0))
+        s.settimeout(0.05)
+        s.sendto(bytes(mav.MAVLink(None, srcSystem=200).heartbeat_encode(6, 8, 0, 0, 0).pack(mav.MAVLink(None, srcSystem=200))),
+                 ("127.0.0.1", fc_port(instance)))
+        socks.append(s)
+        time.sleep(0.01)
+    def drain(seconds):
+        got = [0] * len(socks)
+        end = time.monotonic() + seconds
+        while time.monotonic() < end:
+            for i, s in enumerate(socks):
+                try:
+                    while True:
+                        s.recvfrom(65536)
+                        got[i] += 1
+                except (socket.timeout, BlockingIOError):
+                    pass
+        return got
+    drain(0.3)              # what reached the first ones while they were still among the last heard
+    heard = drain(1.5)
+    for s in socks:
+        s.close()
+    assert all(h > 0 for h in heard[4:]), heard        # the MAX_PEERS heard last get telemetry
+    assert all(h == 0 for h in heard[:4]), heard       # the first ones were dropped from the list
+
+
+def send_all(port, items, stop=None):
+    s = socket.socket(socket.AF_INET, socket.SOCK_DGRAM)
+    kinds = Counter()
+    for kind, data in items:
+        if stop is not None and stop.is_set():
+            break
+        s.sendto(data[:65000], ("127.0.0.1", port))
+        kinds[kind] += 1
+    s.close()
+    return kinds
+
+
+def test_thousands_of_malformed_datagrams_idle_and_in_flight_change_no_bit(fcpair):
+    link, fc, instance = fcpair
+    before = link.params()
+    kinds = send_all(fc_port(instance), datagrams(2026, IDLE_DATAGRAMS))
+    kinds += send_all(sim_port(instance), datagrams(2027, IDLE_DATAGRAMS // 3))
+    assert set(kinds) == set(KINDS) and sum(kinds.values()) == IDLE_DATAGRAMS + IDLE_DATAGRAMS // 3
+    time.sleep(0.3)
+    assert fc.poll() is None and link.params() == before     # nothing it obeyed changed a parameter
+    assert np.array_equal(fly(link), clean_hop())
+    # now during a flight: everything but the messages that command (see tests/fuzzing.py)
+    stop = threading.Event()
+    sent = {}
+    t = threading.Thread(target=lambda: sent.update(send_all(fc_port(instance), datagrams(7, FLIGHT_DATAGRAMS,
+                                                                                      commanding=False), stop)))
+    link.reset_vehicle()
+    assert link.upload(hop_items()) == M.ACCEPTED
+    t.start()
+    try:
+        rep = link.fly_mission(timeout_s=60)
+    finally:
+        stop.set()
+        t.join()
+    assert fc.poll() is None and sum(sent.values()) > 0
+    assert np.array_equal(flightlog.read(rep.log_path)[0], clean_hop())
