@@ -26,6 +26,7 @@ from sitl import kernel, telemetry
 from sitl.world import Contact, SimVehicle
 
 HEARTBEAT_PERIOD_S = 1.0
+DRIVER_HOLD_S = 2.0   # after its last controls, the peer that flies the vehicle keeps it this long
 
 
 @dataclass
@@ -49,6 +50,7 @@ class LockstepServer:
         self._warned: set = set()
         self._loss = random.Random(options.loss_seed)
         self.peer = None
+        self.driver, self._driven_at = None, 0.0   # who sends the controls, and when it last did
         self.running = True
         # the compiled period (sitl.kernel.lockstep_step) serves every clean step in flight;
         # noise and injected loss draw random numbers, so they keep the Python path
@@ -127,7 +129,32 @@ class LockstepServer:
             print(f"sitl: warning: {text} (further ones are only counted)", file=self.log, flush=True)
 
     # --- receiving -----------------------------------------------------------------
+    def _driving(self, addr) -> None:
+        self.peer = self.driver = addr
+        self._driven_at = time.monotonic()
+
+    def _foreign(self, addr) -> bool:
+        """True while another peer drives the vehicle (its controls within DRIVER_HOLD_S):
+        then nobody else may step, reset or retarget it."""
+        return (self.driver is not None and addr != self.driver
+                and time.monotonic() - self._driven_at < DRIVER_HOLD_S)
+
+    def _refuse_foreign(self, data: bytes, addr) -> None:
+        self.warn("foreign", f"ignored {addr[0]}:{addr[1]}: {self.driver[0]}:{self.driver[1]} is flying the vehicle")
+        msgs, _ = simlink.parse_datagram(self.mav, data)
+        for msg in msgs:
+            if msg.get_type() == "COMMAND_LONG":
+                from pymavlink.dialects.v20 import common as m
+                try:
+                    self.sock.sendto(bytes(self.mav.command_ack_encode(msg.command, m.MAV_RESULT_DENIED).pack(self.mav)),
+                                     addr)
+                except OSError:
+                    pass
+
     def handle_datagram(self, data: bytes, addr) -> None:
+        if self._foreign(addr):
+            self._refuse_foreign(data, addr)
+            return
         if self._compiled and self.vehicle.in_still_air_flight and self._step_compiled(data, addr):
             return
         if self.opt.loss and self._loss.random() < self.opt.loss:
@@ -137,7 +164,7 @@ class LockstepServer:
         if fast is not None:  # the hot path: actuator controls, no pymavlink
             for msgid, f in fast:
                 if msgid == fastlink.HIL_CONTROLS.id:
-                    self.peer = addr
+                    self._driving(addr)
                     self._on_controls(f[0], f[2:6])
                 else:
                     self.warn("unknown", f"ignored unexpected message id {msgid}")
@@ -148,8 +175,9 @@ class LockstepServer:
         for msg in msgs:
             kind = msg.get_type()
             if kind in ("HIL_ACTUATOR_CONTROLS", "HEARTBEAT", "COMMAND_LONG"):
-                self.peer = addr  # answer whoever drives us
+                self.peer = addr  # answer whoever drives us (no one else may while one does)
             if kind == "HIL_ACTUATOR_CONTROLS":
+                self._driving(addr)
                 self._on_controls(msg.time_usec, msg.controls[:4])
             elif kind == "COMMAND_LONG":
                 self._on_command(msg)
@@ -167,12 +195,12 @@ class LockstepServer:
         code, size = kernel.lockstep_step(data, self.t_us, self.period_us, v.x, k, wind, h, n, self._tx,
                                           self.mav.seq, self.mav.srcSystem, self.mav.srcComponent)
         if code == kernel.DUPLICATE:
-            self.peer = addr
+            self._driving(addr)
             self.counts["duplicate"] += 1
             return True
         if code != kernel.STEPPED:
             return False
-        self.peer = addr
+        self._driving(addr)
         self._next_period()
         self.mav.seq = (self.mav.seq + 2) % 256     # the two frames it wrote
         self._send_state(bytes(self._tx[:size]))

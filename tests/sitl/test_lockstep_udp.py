@@ -7,7 +7,9 @@ import socket
 import time
 
 import pytest
+from pymavlink.dialects.v20 import common as mavlink
 
+from quadlib import simlink
 from quadlib.simlink import f32, sim_port
 from quadlib.vehicle import load_vehicle
 from sitl import telemetry
@@ -130,3 +132,39 @@ def test_bad_vehicle_file_is_refused_naming_the_key(tmp_path, instance):
     _, err = proc.communicate(timeout=20)
     assert proc.returncode == 2
     assert err.strip().count("\n") == 0 and "mass_kg" in err and "negative" in err
+
+
+def test_a_second_peer_cannot_reset_step_or_steal_a_vehicle_in_flight(sim, instance):
+    """GIVEN a peer flying the simulator WHEN another process sends a reset, controls and a
+    heartbeat THEN the reset gets COMMAND_ACK DENIED, the controls step nothing, the state
+    stream stays with the flying peer, and its trajectory is the clean one; once the flight
+    has been idle for DRIVER_HOLD_S, the other may reset it."""
+    from sitl.server import DRIVER_HOLD_S
+
+    proc = sim(instance)
+    flyer, other = Peer(instance), Peer(instance)
+    try:
+        first = flyer.connect()
+        half = flyer.fly(script, 60, first=first)
+        other.send(bytes(other.mav.command_long_encode(simlink.SIM_SYSTEM_ID, simlink.SIM_COMPONENT_ID,
+                                                       mavlink.MAV_CMD_PREFLIGHT_REBOOT_SHUTDOWN, 0,
+                                                       1, 0, 0, 0, 0, 0, 0).pack(other.mav)), lossy=False)
+        other.send(simlink.encode_controls(other.mav, half[-1].time_usec, (1.0, 1.0, 1.0, 1.0)), lossy=False)
+        other.send(bytes(other.mav.heartbeat_encode(6, 8, 0, 0, 0).pack(other.mav)), lossy=False)
+        ack = None
+        end = time.monotonic() + 2
+        while ack is None and time.monotonic() < end:
+            try:
+                data, _ = other.sock.recvfrom(65536)
+            except socket.timeout:
+                continue
+            ack = next((m for m in simlink.parse_datagram(other.mav, data)[0] if m.get_type() == "COMMAND_ACK"), None)
+        assert ack is not None and ack.result == mavlink.MAV_RESULT_DENIED
+        rest = flyer.fly(lambda k, smp: script(k + 60, smp), 60, first=half[-1])
+        assert half + rest[1:] == in_process(120)
+        time.sleep(DRIVER_HOLD_S + 0.2)
+        assert other.reset_sim() == first
+    finally:
+        flyer.close()
+        other.close()
+    assert "is flying the vehicle" in stop(proc)
