@@ -97,8 +97,12 @@ class VehicleStateMachine:
 
     # -- events from the simulator -------------------------------------------------
     def on_sample(self, s: VehicleSample, now: float) -> None:
-        """A state from the simulator; in flight, answered at once (the lockstep hot path)."""
-        self.last_sim_s = now
+        """A state from the simulator; in flight, answered at once (the lockstep hot path).
+        In flight only a state that moves simulated time on shows the simulator alive: one
+        that re-sends an old instant (it was reset by someone, or never hears our answers)
+        runs into FS_SIM_TIMEOUT like silence does."""
+        if self.flight is None or s.time_usec > self.answered_us:
+            self.last_sim_s = now
         changed = self.sample is None or self.sample.landed != s.landed
         self.sample = s
         if changed:

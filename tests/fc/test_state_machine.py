@@ -454,3 +454,16 @@ def test_a_mission_flown_through_the_state_machine_logs_the_harness_bits():
     assert flight.outcome is Outcome.COMPLETED
     reference = fly_mission(VEHICLE, VEHICLE, Parts(HOP).store, HOP, HOME, start_position_m=START_ENU)
     assert np.array_equal(np.array(flight.rows), np.array(reference.rows))
+
+
+def test_states_that_do_not_move_time_on_count_as_a_lost_simulator():
+    """GIVEN a flight WHEN the simulator keeps sending, but an old instant (the t = 0 state of
+    a reset someone else asked for) THEN FS_SIM_TIMEOUT runs out as if it were silent."""
+    p = armed_in_flight("takeoff", FS_SIM_TIMEOUT=0.5)
+    p.follow(100)
+    for _ in range(12):                       # 0.6 s of wall time, a state every 50 ms, all at t = 0
+        p.feed(sample(0, (3.0, 0.0, 0.0)), 0.05)
+        p.tick(0.0)
+    assert p.vehicle.flight is None and not p.vehicle.armed
+    (flight, _), = p.ended
+    assert flight.outcome is Outcome.SIM_LOST
