@@ -130,6 +130,10 @@ class VehicleStateMachine:
         if f.in_mission and f.seq >= 0 and f.seq != self.missions.current:
             self._progress(f.seq)
         if f.outcome is not None:
+            if f.outcome is Outcome.COMPLETED and f.in_mission:   # touchdown: the NAV_LAND is reached too
+                for done in range(self.reached + 1, len(self.missions.items)):
+                    self._item_reached(done)
+                    self.reached = done
             self._end_flight()
         else:
             self._send_sim(self.answer)

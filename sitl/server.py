@@ -26,7 +26,7 @@ from sitl import kernel, telemetry
 from sitl.world import Contact, SimVehicle
 
 HEARTBEAT_PERIOD_S = 1.0
-DRIVER_HOLD_S = 2.0   # after its last controls, the peer that flies the vehicle keeps it this long
+DRIVER_HOLD_S = 0.5   # after its last controls, the peer that flies the vehicle keeps it this long
 
 
 @dataclass

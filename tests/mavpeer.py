@@ -109,14 +109,27 @@ class Peer:
                     break  # the state again: our answer was lost, send it again
         return samples
 
-    def reset_sim(self):
-        self.send(bytes(self.mav.command_long_encode(simlink.SIM_SYSTEM_ID, simlink.SIM_COMPONENT_ID,
-                                                     mavlink.MAV_CMD_PREFLIGHT_REBOOT_SHUTDOWN, 0,
-                                                     1, 0, 0, 0, 0, 0, 0).pack(self.mav)), lossy=False)
-        while True:
-            s = self.recv()
+    def reset_sim(self, deadline_s: float = 5.0):
+        """Reset and return the t = 0 state; the command is repeated every 0.25 s until it
+        comes (a simulator still held by the peer that flew it last refuses for a moment)."""
+        cmd = bytes(self.mav.command_long_encode(simlink.SIM_SYSTEM_ID, simlink.SIM_COMPONENT_ID,
+                                                 mavlink.MAV_CMD_PREFLIGHT_REBOOT_SHUTDOWN, 0,
+                                                 1, 0, 0, 0, 0, 0, 0).pack(self.mav))
+        end = time.monotonic() + deadline_s
+        while time.monotonic() < end:
+            self.send(cmd, lossy=False)
+            try:
+                s = self.recv(deadline_s=0.25)
+            except TimeoutError:
+                continue
+            while s.time_usec != 0:
+                try:
+                    s = self.recv(deadline_s=0.25)
+                except TimeoutError:
+                    break
             if s.time_usec == 0:
                 return s
+        raise TimeoutError("the simulator never sent its t = 0 state after a reset")
 
     def close(self):
         self.sock.close()

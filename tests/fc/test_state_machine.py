@@ -385,7 +385,7 @@ def test_mission_progress_reports_each_item_reached_once_and_the_current_item():
     p.follow_until(watch)
     assert p.ended[0][0].outcome is Outcome.COMPLETED
     assert currents == sorted(set(currents)) and currents[0] == 0 and currents[-1] == 5   # on to the land item
-    assert p.reached == sorted(set(p.reached)) == [s for s in range(5) if s in p.reached]
+    assert p.reached == sorted(set(p.reached)) and p.reached[-1] == 5   # the NAV_LAND too, on touchdown (PX4)
     assert {0, 1, 2, 4} <= set(p.reached)                                 # every nav item before the land
     sent_current = [m.seq for m in p.sent if m.get_type() == "MISSION_CURRENT"]
     assert sent_current == currents[1:]                                   # each change published at once
