@@ -1,0 +1,156 @@
+"""GIVEN the README THEN each behaviour it promises maps to the tests that hold it to that
+promise: every phrase below must still stand in the README (a reworded promise must be
+mapped again), and every test named must exist (a renamed or deleted test breaks the map).
+The map is the index issue 12 asked for; tests/fc, tests/sitl, tests/gcs mirror the code."""
+from __future__ import annotations
+
+import ast
+import re
+
+import pytest
+
+from tests.paths import README, ROOT
+
+PROMISES = {
+    # the tracking indices, the executor, PSO, the outer loop: independent oracles
+    "Indices (eq 45–48) are the\n  trapezoidal integrals": [
+        "tests/quadlib/test_indices.py::test_a_constant_error_gives_the_closed_forms_exactly",
+        "tests/quadlib/test_indices.py::test_error_equal_to_time_gives_the_closed_forms_to_the_trapezoids_own_error",
+        "tests/quadlib/test_indices.py::test_the_log_indices_take_e9_e11_e7_and_yaw_from_their_columns"],
+    "velocities\n  clamped to ±0.2 of each range; particles leaving the bounds stop on them": [
+        "tests/gcs/test_pso.py::test_eq_43_44_with_the_velocity_clamp_and_the_bound_rule_step_by_step",
+        "tests/gcs/test_pso.py::test_one_step_from_a_chosen_swarm_by_hand"],
+    "clamps tilt references at 0.5 rad": [
+        "tests/fc/test_outer_loop.py::test_the_flying_step_clamps_a_10_m_step_to_half_a_radian",
+        "tests/fc/test_outer_loop.py::test_a_large_position_error_saturates_both_tilts_on_half_a_radian"],
+    "flown at the mission's\n  speed with raised-cosine speed-up and slow-down (peak MIS_ACCEL)": [
+        "tests/fc/test_executor.py::test_each_leg_lasts_and_moves_as_its_closed_form",
+        "tests/fc/test_executor.py::test_the_mission_parameters_reach_the_reference_a_flight_logs"],
+    "Frames: inside `sitl/` and `fc/control/`": [
+        "tests/quadlib/test_frames.py::test_enu_flu_quaternion_to_ned_frd_is_the_two_frame_changes",
+        "tests/quadlib/test_frames.py::test_euler_zyx_and_rotation_matrix_are_scipys"],
+    # failsafes and the campaign's fitness
+    "position error past FS_POS_ERR_MAX": [
+        "tests/fc/test_failsafe_logic.py::test_position_error_past_fs_pos_err_max_aborts_as_diverged_at_the_hand_computed_instant",
+        "tests/fc/test_failsafes.py::test_position_error_failsafe_on_a_real_pair_set_by_param_set"],
+    "flight past FS_TIME_MAX": [
+        "tests/fc/test_failsafe_logic.py::test_flight_past_fs_time_max_aborts_as_diverged_within_one_control_period",
+        "tests/fc/test_failsafes.py::test_flight_time_failsafe_on_a_real_pair_set_by_param_set"],
+    "or land (1)": ["tests/fc/test_failsafes.py::test_ground_station_silent_with_fs_gcs_action_1_lands_where_it_was_and_disarms"],
+    "plus 1000 for a flight that crashes, diverges or lands early": [
+        "tests/fc/test_failsafe_logic.py::test_fitness_is_the_total_iae_plus_1000_unless_the_flight_completed",
+        "tests/fc/test_failsafe_logic.py::test_touchdown_before_the_missions_landing_ends_the_flight_as_landed_early",
+        "tests/fc/test_failsafes.py::test_a_real_failing_trial_scores_1000_more_than_its_iae"],
+    # commands and modes, through a raw pymavlink peer
+    "21196), NAV_TAKEOFF, NAV_LAND, MISSION_START": [
+        "tests/fc/test_commands_and_modes.py::test_force_arm_21196_arms_without_a_mission_and_disarm_on_the_ground_is_accepted",
+        "tests/fc/test_commands_and_modes.py::test_nav_takeoff_climbs_straight_up_to_the_commanded_altitude",
+        "tests/fc/test_commands_and_modes.py::test_nav_land_command_descends_at_mis_land_spd_and_disarms_on_touchdown",
+        "tests/fc/test_commands_and_modes.py::test_disarm_is_refused_in_the_air"],
+    "via MAV_CMD_DO_SET_MODE or SET_MODE": ["tests/fc/test_commands_and_modes.py::test_each_px4_auto_sub_mode_shows_in_the_heartbeat"],
+    "MAV_CMD_DO_SET_STANDARD_MODE works too": ["tests/fc/test_commands_and_modes.py::test_do_set_standard_mode_maps_to_the_px4_modes"],
+    "Arming in MISSION mode starts the mission": [
+        "tests/fc/test_commands_and_modes.py::test_arming_in_mission_mode_starts_the_mission",
+        "tests/fc/test_commands_and_modes.py::test_armed_in_hold_the_vehicle_waits_until_mission_start"],
+    "DO_SET_MISSION_CURRENT, SET_MESSAGE_INTERVAL, REQUEST_MESSAGE": [
+        "tests/fc/test_commands_and_modes.py::test_do_set_mission_current_sets_the_current_item",
+        "tests/fc/test_autopilot_services.py::test_set_message_interval_changes_the_rate",
+        "tests/fc/test_autopilot_services.py::test_request_message_and_unknown_commands"],
+    "PREFLIGHT_REBOOT_SHUTDOWN (param1 = 1, disarmed only": [
+        "tests/fc/test_commands_and_modes.py::test_reboot_resets_the_vehicle_only_when_disarmed_keeping_mission_and_parameters"],
+    "Every COMMAND_LONG/COMMAND_INT gets a COMMAND_ACK": [
+        "tests/fc/test_commands_and_modes.py::test_every_command_gets_a_command_ack",
+        "tests/fc/test_command_fields.py::test_every_hostile_value_in_every_field_gets_one_ack_and_raises_nothing",
+        "tests/fc/test_hostile_peers.py::test_a_non_finite_command_field_is_refused_and_the_fc_lives"],
+    # missions
+    "upload, download, clear, set current": [
+        "tests/fc/test_mission_protocol.py::test_mission_clear_all_empties_the_mission",
+        "tests/fc/test_mission_protocol.py::test_mission_set_current_moves_the_current_item",
+        "tests/fc/test_autopilot_services.py::test_mission_upload_download_round_trip"],
+    "a missing item is re-requested after 0.5 s, five times": [
+        "tests/fc/test_mission_protocol.py::test_a_missing_item_is_requested_again_every_half_second_five_times_then_the_upload_is_cancelled",
+        "tests/fc/test_mission_server.py::test_a_missing_item_is_asked_for_five_more_times_half_a_second_apart_then_the_upload_is_cancelled"],
+    "LOCAL_NED and LOCAL_ENU frames": [
+        "tests/fc/test_mission_protocol.py::test_local_ned_items_round_trip_and_fly_the_local_enu_flight_bit_for_bit",
+        "tests/fc/test_mission_protocol.py::test_global_items_round_trip_and_fly_to_the_same_place_as_local_enu",
+        "tests/fc/test_mission_protocol.py::test_nav_loiter_time_holds_its_point_for_param1_seconds"],
+    "UNSUPPORTED_FRAME, INVALID_PARAM1/2/5_X/6_Y/7": [
+        "tests/fc/test_mission_protocol.py::test_an_invalid_item_gets_its_mission_ack_code_and_the_old_mission_is_kept"],
+    "each item reached is reported by MISSION_ITEM_REACHED, the NAV_LAND at touchdown": [
+        "tests/fc/test_telemetry_values.py::test_mission_item_reached_comes_once_per_item_as_the_reference_gets_there",
+        "tests/fc/test_telemetry_values.py::test_mission_item_reached_for_the_land_item_on_touchdown"],
+    # telemetry values
+    "ATTITUDE, LOCAL_POSITION_NED, GLOBAL_POSITION_INT, HOME_POSITION, EXTENDED_SYS_STATE,\n  MISSION_CURRENT, POSITION_TARGET_LOCAL_NED": [
+        "tests/fc/test_telemetry_values.py::test_attitude_is_the_logged_attitude_in_frd_ned",
+        "tests/fc/test_telemetry_values.py::test_local_position_ned_is_the_logged_state_in_ned",
+        "tests/fc/test_telemetry_values.py::test_global_position_int_is_the_home_plus_the_local_position_on_the_tangent_plane",
+        "tests/fc/test_telemetry_values.py::test_position_target_local_ned_is_the_logged_reference_in_ned",
+        "tests/fc/test_telemetry_values.py::test_home_position_is_the_home_given_and_global_position_at_rest_is_its_tangent_plane",
+        "tests/fc/test_mission_protocol.py::test_home_position_without_home_is_the_documented_default"],
+    # links, hostile peers
+    "it cannot be switched off": [
+        "tests/fc/test_command_fields.py::test_the_heartbeat_cannot_be_switched_off_or_slowed_below_1_hz",
+        "tests/fc/test_hostile_peers.py::test_heartbeat_off_is_refused_and_it_keeps_beating"],
+    "it receives on 127.0.0.1:18570+10·I": ["tests/fc/test_hostile_peers.py::test_the_ground_station_port_listens_on_loopback_only"],
+    "A second FC on a busy instance is refused in one line": [
+        "tests/fc/test_hostile_peers.py::test_a_second_flight_controller_on_a_busy_instance_is_refused_in_one_line"],
+    "the 16 heard most\n  recently": ["tests/fc/test_hostile_peers.py::test_telemetry_goes_to_the_most_recent_peers_only"],
+    "An exception in any one\n  datagram's handler is caught": [
+        "tests/fc/test_hostile_peers.py::test_thousands_of_malformed_datagrams_idle_and_in_flight_change_no_bit"],
+    "nobody else may step, reset or retarget it": [
+        "tests/sitl/test_lockstep_udp.py::test_a_second_peer_cannot_reset_step_or_steal_a_vehicle_in_flight"],
+    "once the FC has sent no HEARTBEAT for 3 s": ["tests/gcs/test_liveness.py::test_gcs_fly_reports_a_silent_flight_controller_in_seconds"],
+    # the simulator
+    "gust and noise generators re-seeded": [
+        "tests/sitl/test_disturbances_and_crash.py::test_a_reset_reseeds_the_noise_so_two_flights_report_identical_samples_and_another_seed_differs"],
+    "`drag_quadratic_n_s2_m2`": [
+        "tests/sitl/test_disturbances_and_crash.py::test_quadratic_drag_decelerates_a_coasting_vehicle_as_v0_over_1_plus_k_v0_t_over_m",
+        "tests/sitl/test_disturbances_and_crash.py::test_quadratic_drag_gives_a_falling_vehicle_the_terminal_velocity_sqrt_mg_over_k"],
+    "or upside down is a crash": [
+        "tests/sitl/test_disturbances_and_crash.py::test_touching_the_ground_upside_down_is_a_crash_even_at_walking_pace",
+        "tests/sitl/test_disturbances_and_crash.py::test_an_upside_down_touchdown_is_a_crash_reported_by_statustext_and_quality_minus_1_then_frozen"],
+    "[--speedup 0] [--start-ned N,E,D] [--start-yaw-deg 90] [--resend-ms 10]": [
+        "tests/sitl/test_flags.py::test_start_ned_and_start_yaw_deg_set_the_first_state",
+        "tests/sitl/test_flags.py::test_physics_hz_sets_the_rk4_step",
+        "tests/sitl/test_flags.py::test_resend_ms_is_the_silence_after_which_the_state_is_sent_again",
+        "tests/sitl/test_lockstep_udp.py::test_speedup_one_paces_to_wall_clock_without_changing_bits"],
+    "[--vehicle FILE] [--control-hz 250] [--sysid 1] [--out udp:HOST:PORT]...": [
+        "tests/fc/test_flags.py::test_sysid_is_the_system_every_message_comes_from",
+        "tests/fc/test_flags.py::test_out_sends_telemetry_to_the_extra_endpoint_too",
+        "tests/fc/test_flags.py::test_home_is_the_home_position_and_the_origin_of_global_positions",
+        "tests/fc/test_flags.py::test_control_hz_sets_the_period_of_the_flight_and_its_log",
+        "tests/fc/test_flags.py::test_gains_and_vehicle_set_the_law_and_its_model_as_the_hover_offset_shows",
+        "tests/fc/test_flags.py::test_log_dir_gets_each_flight_as_npy_with_its_json_metadata"],
+    # the ground station
+    "python -m gcs export missions/figure8.yaml --format plan|waypoints -o FILE": [
+        "tests/gcs/test_export_and_launch.py::test_export_plan_writes_qgroundcontrol_json_with_the_figure8_items",
+        "tests/gcs/test_export_and_launch.py::test_export_waypoints_writes_qgc_wpl_110_with_the_home_line_first"],
+    "`launch` starts a pair, prints where QGC/MAVProxy/MAVSDK connect, stops both on Ctrl-C.": [
+        "tests/gcs/test_launch.py::test_launch_serves_a_ground_station_and_ctrl_c_stops_everything",
+        "tests/gcs/test_export_and_launch.py::test_launch_prints_where_ground_stations_connect",
+        "tests/gcs/test_export_and_launch.py::test_launch_speedup_paces_the_flight_to_that_multiple_of_real_time"],
+    "a dead or hung pair is restarted and its\n  trial re-flown": [
+        "tests/gcs/test_campaign.py::test_a_flight_controller_killed_mid_campaign_is_restarted_and_its_trial_reflown",
+        "tests/gcs/test_hung_pair.py::test_a_hung_flight_controller_is_replaced_and_its_trial_reflown_with_the_same_result"],
+    "a worker running other code refuses the trial": [
+        "tests/gcs/test_cluster.py::test_a_worker_running_other_code_refuses_the_trial_and_nothing_flies"],
+    "is refused with one line naming the file and the\n  key, exit status 2": [
+        "tests/quadlib/test_bad_files.py::test_plan_corpus",
+        "tests/quadlib/test_bad_files.py::test_a_binary_file_on_the_command_line_gets_one_line_and_status_2"],
+}
+
+
+def functions_of(path: str) -> set[str]:
+    tree = ast.parse((ROOT / path).read_text())
+    return {n.name for n in ast.walk(tree) if isinstance(n, ast.FunctionDef) and n.name.startswith("test_")}
+
+
+def squash(text: str) -> str:
+    return re.sub(r"\s+", " ", text)
+
+
+@pytest.mark.parametrize("promise", list(PROMISES))
+def test_the_promise_stands_in_the_readme_and_its_tests_exist(promise):
+    assert squash(promise) in squash(README.read_text()), f"the README no longer says {promise!r}"
+    missing = [t for t in PROMISES[promise] if t.split("::")[1] not in functions_of(t.split("::")[0])]
+    assert missing == []
