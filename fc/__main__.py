@@ -13,7 +13,7 @@ from quadlib.config import ConfigError
 from quadlib.lifecycle import on_stop, pin_to_cpu
 from quadlib.mission import Home
 from quadlib.params import CONTROLLERS
-from quadlib.simlink import gcs_port, sim_port
+from quadlib.simlink import CONTROL_HZ, gcs_port, sim_port
 from quadlib.spin import spin_for
 from quadlib.vehicle import DEFAULT_VEHICLE, load_vehicle
 
@@ -24,7 +24,7 @@ def main(argv=None) -> int:
     p.add_argument("--controller", choices=CONTROLLERS, default="smc")
     p.add_argument("--gains", help="gains YAML for --controller (default fc/gains/<controller>.yaml)")
     p.add_argument("--vehicle", default=str(DEFAULT_VEHICLE), help="the controller's model of the vehicle")
-    p.add_argument("--control-hz", type=float, default=250.0, help="must match the simulator's (default 250)")
+    p.add_argument("--control-hz", type=float, default=CONTROL_HZ, help=f"must match the simulator's (default {CONTROL_HZ:g})")
     p.add_argument("--sysid", type=int, default=1, help="MAVLink system id (default 1)")
     p.add_argument("--out", action="append", default=[], metavar="URL", help="extra GCS endpoint udp:HOST:PORT")
     p.add_argument("--no-default-gcs", action="store_true", help="do not send to 127.0.0.1:14550+10*I")

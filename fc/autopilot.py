@@ -54,7 +54,7 @@ class Options:
     home: M.Home = field(default_factory=M.Home)
     log_dir: Path = Path("runs/fc")
     gcs_default: bool = True                       # send to 127.0.0.1:14550+10I
-    control_hz: float = 250.0                      # must match the simulator's
+    control_hz: float = simlink.CONTROL_HZ         # must match the simulator's
     listen: str = "127.0.0.1"                      # the address the GCS socket binds (loopback unless asked)
     spin_s: float = SPIN_S                         # 0 when pinned to the simulator's CPU (quadlib.spin)
 

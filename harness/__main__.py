@@ -12,6 +12,7 @@ from harness import references
 from harness.closed_loop import fly
 from quadlib.config import ConfigError
 from quadlib.vehicle import DEFAULT_VEHICLE, load_vehicle
+from quadlib.simlink import CONTROL_HZ
 
 
 def main(argv=None) -> int:
@@ -19,7 +20,7 @@ def main(argv=None) -> int:
     p.add_argument("--controller", choices=["smc", "backstepping", "pid", "all"], default="all")
     p.add_argument("--vehicle", default=str(DEFAULT_VEHICLE))
     p.add_argument("--period-s", type=float, default=25.0, help="one lap of the 8, s (default 25)")
-    p.add_argument("--control-hz", type=float, default=250.0)
+    p.add_argument("--control-hz", type=float, default=CONTROL_HZ)
     args = p.parse_args(argv)
     try:
         vehicle = load_vehicle(args.vehicle)

@@ -17,6 +17,7 @@ from fc.step import control_step
 from quadlib import frames
 from quadlib.indices import axis_indices
 from quadlib.vehicle import VehicleParams
+from quadlib.simlink import CONTROL_HZ, PHYSICS_HZ
 from sitl import telemetry
 from sitl.world import Contact, SimVehicle
 
@@ -54,7 +55,7 @@ class Flight:
 
 def fly(vehicle: VehicleParams, controller: Controller, reference: Callable[[float], Reference],
         duration_s: float, start_position_m=(0.0, 0.0, 0.0), start_euler_rad=(0.0, 0.0, 0.0),
-        physics_hz: float = 1000.0) -> Flight:
+        physics_hz: float = PHYSICS_HZ) -> Flight:
     """Fly ``reference`` for ``duration_s``; the control period is the controller's."""
     sim = SimVehicle(vehicle, start_position_m=tuple(start_position_m), start_yaw_rad=start_euler_rad[2],
                      physics_hz=physics_hz)
@@ -92,7 +93,7 @@ def fly(vehicle: VehicleParams, controller: Controller, reference: Callable[[flo
 
 
 def fly_mission(vehicle: VehicleParams, model_vehicle: VehicleParams, store, items, home,
-                start_position_m=(3.0, 0.0, 0.0), control_hz: float = 250.0, physics_hz: float = 1000.0):
+                start_position_m=(3.0, 0.0, 0.0), control_hz: float = CONTROL_HZ, physics_hz: float = PHYSICS_HZ):
     """A mission flown exactly as the FC process flies it, without processes or sockets.
 
     ``store`` is an fc.param_store.ParamStore: the same float32 gains, speeds and limits the

@@ -18,6 +18,8 @@ from typing import NamedTuple
 
 from quadlib import fastlink
 
+CONTROL_HZ = 250.0             # the lockstep control rate both sides default to
+PHYSICS_HZ = 1000.0            # the simulator's RK4 rate by default
 SIM_PORT_BASE = 9002
 SIM_SYSTEM_ID = 1
 SIM_COMPONENT_ID = 25          # MAV_COMP_ID_USER1: the vehicle simulator

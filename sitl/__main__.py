@@ -12,6 +12,7 @@ from quadlib.simlink import sim_port
 from quadlib.vehicle import DEFAULT_VEHICLE, load_vehicle
 from quadlib import frames
 from quadlib.spin import spin_for
+from quadlib.simlink import CONTROL_HZ, PHYSICS_HZ
 from sitl.server import LockstepServer, ServerOptions
 from sitl import kernel
 from sitl.world import SimVehicle
@@ -36,8 +37,8 @@ def parse_args(argv):
     p = argparse.ArgumentParser(prog="python -m sitl", description=__doc__)
     p.add_argument("--instance", type=int, default=0, help="binds UDP 127.0.0.1:9002+10*I (default 0)")
     p.add_argument("--vehicle", default=str(DEFAULT_VEHICLE), help="vehicle YAML (default: OS4)")
-    p.add_argument("--physics-hz", type=_rate, default=1000.0, help="RK4 rate (default 1000)")
-    p.add_argument("--control-hz", type=_rate, default=250.0, help="lockstep control rate (default 250)")
+    p.add_argument("--physics-hz", type=_rate, default=PHYSICS_HZ, help=f"RK4 rate (default {PHYSICS_HZ:g})")
+    p.add_argument("--control-hz", type=_rate, default=CONTROL_HZ, help=f"lockstep control rate (default {CONTROL_HZ:g})")
     p.add_argument("--speedup", type=float, default=0.0, help="1 = real time, 0 = as fast as possible (default)")
     p.add_argument("--start-ned", type=_triple, default=(0.0, 0.0, 0.0), metavar="N,E,D",
                    help="initial position, m, local NED (default 0,0,0)")

@@ -31,7 +31,7 @@ DRIVER_HOLD_S = 0.5   # after its last controls, the peer that flies the vehicle
 
 @dataclass
 class ServerOptions:
-    control_hz: float = 250.0
+    control_hz: float = simlink.CONTROL_HZ
     speedup: float = 0.0          # 0: as fast as the loop allows; 1: real time
     resend_s: float = 0.010
     loss: float = 0.0             # injected datagram loss, each direction, for tests

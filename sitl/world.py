@@ -14,6 +14,7 @@ from dataclasses import dataclass, field
 import numpy as np
 
 from quadlib import frames
+from quadlib.simlink import PHYSICS_HZ
 from quadlib.vehicle import VehicleParams
 from sitl import dynamics, kernel
 from sitl.dynamics import RigidBody
@@ -35,7 +36,7 @@ class SimVehicle:
     params: VehicleParams
     start_position_m: tuple = (0.0, 0.0, 0.0)
     start_yaw_rad: float = 0.0
-    physics_hz: float = 1000.0
+    physics_hz: float = PHYSICS_HZ
     body: RigidBody = field(init=False)
     x: list = field(init=False)
     contact: Contact = field(init=False)
