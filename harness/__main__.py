@@ -11,8 +11,8 @@ from fc.control import Controller, ControlModel, load_gains
 from harness import references
 from harness.closed_loop import fly
 from quadlib.config import ConfigError
-from quadlib.vehicle import DEFAULT_VEHICLE, load_vehicle
 from quadlib.simlink import CONTROL_HZ
+from quadlib.vehicle import DEFAULT_VEHICLE, load_vehicle
 
 
 def main(argv=None) -> int:

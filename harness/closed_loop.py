@@ -16,8 +16,8 @@ from fc.control import Controller, Reference
 from fc.step import control_step
 from quadlib import frames
 from quadlib.indices import axis_indices
-from quadlib.vehicle import VehicleParams
 from quadlib.simlink import CONTROL_HZ, PHYSICS_HZ
+from quadlib.vehicle import VehicleParams
 from sitl import telemetry
 from sitl.world import Contact, SimVehicle
 

@@ -8,11 +8,10 @@ import sys
 
 from quadlib.config import ConfigError
 from quadlib.lifecycle import on_stop, pin_to_cpu
-from quadlib.simlink import sim_port
+from quadlib.simlink import CONTROL_HZ, PHYSICS_HZ, sim_port
 from quadlib.vehicle import DEFAULT_VEHICLE, load_vehicle
 from quadlib import frames
 from quadlib.spin import spin_for
-from quadlib.simlink import CONTROL_HZ, PHYSICS_HZ
 from sitl.server import LockstepServer, ServerOptions
 from sitl import kernel
 from sitl.world import SimVehicle
