@@ -80,3 +80,28 @@ def hop_items() -> list[M.Item]:
     return [M.Item(M.NAV_TAKEOFF, M.FRAME_LOCAL_ENU, z=1.0),
             M.Item(M.NAV_WAYPOINT, M.FRAME_LOCAL_ENU, x=4.0, y=0.0, z=1.0),
             M.Item(M.NAV_LAND, M.FRAME_LOCAL_ENU, x=4.0, y=0.0, z=0.0)]
+
+
+@contextlib.contextmanager
+def raw_pair(log_dir, sim_args=(), fc_args=()):
+    """A claimed pair driven by tests.rawgcs.RawGCS (raw pymavlink, not gcs.link), ready:
+    the FC hears its simulator. For module fixtures shared by many tests."""
+    from tests.rawgcs import RawGCS
+
+    with claimed() as instance, pair(instance, log_dir, sim_args=sim_args, fc_args=fc_args, connect=False):
+        g = RawGCS(instance)
+        try:
+            g.wait_ready()
+            yield g
+        finally:
+            g.close()
+
+
+@contextlib.contextmanager
+def settled(g):
+    """A test's turn on a shared RawGCS pair: disarmed on the ground before and after."""
+    g.settle()
+    try:
+        yield g
+    finally:
+        g.settle()

@@ -18,8 +18,8 @@ from pymavlink.dialects.v20 import common as mav
 
 from quadlib import flightlog
 from quadlib.flightlog import COL
-from tests.pairs import claimed, pair
-from tests.rawgcs import (FORCE, INT32_MAX, SUB_LAND, SUB_LOITER, SUB_MISSION, SUB_TAKEOFF, Item, RawGCS, f32,
+from tests.pairs import raw_pair, settled
+from tests.rawgcs import (FORCE, INT32_MAX, SUB_LAND, SUB_LOITER, SUB_MISSION, SUB_TAKEOFF, Item, f32,
                           item_wire, px4_mode)
 
 ARM = mav.MAV_CMD_COMPONENT_ARM_DISARM
@@ -33,23 +33,14 @@ START_NED = (0.0, 3.0, 0.0)        # tests.pairs starts the simulator at --start
 
 @pytest.fixture(scope="module")
 def link(tmp_path_factory):
-    with claimed() as instance, pair(instance, tmp_path_factory.mktemp("logs"), sim_args=("--speedup", "10"),
-                                     connect=False):
-        g = RawGCS(instance)
-        try:
-            g.wait_ready()
-            yield g
-        finally:
-            g.close()
+    with raw_pair(tmp_path_factory.mktemp("logs"), sim_args=("--speedup", "10")) as g:
+        yield g
 
 
 @pytest.fixture
 def gcs(link):
-    link.settle()
-    try:
-        yield link
-    finally:
-        link.settle()
+    with settled(link) as g:
+        yield g
 
 
 def mode_is(gcs, sub, timeout_s=5.0):

@@ -71,14 +71,18 @@ def test_the_process_prints_its_error_counts_when_it_stops(instance, tmp_path):
     fc = subprocess.Popen([sys.executable, "-m", "fc", "--instance", str(instance), "--log-dir", str(tmp_path),
                            "--out", "udp:255.255.255.255:9"], stdout=subprocess.DEVNULL, stderr=subprocess.PIPE,
                           text=True, env=ENV)
+    early = []
     try:
         assert fc.stderr.readline().startswith("fc: instance")     # listening, signals handled
-        time.sleep(1.5)                                            # a HEARTBEAT or two
+        end = time.monotonic() + 30                                # until the first refused send is told
+        while time.monotonic() < end and not any("cannot send" in line for line in early):
+            early.append(fc.stderr.readline())
+        time.sleep(1.2)                                            # and another HEARTBEAT or two, counted
     finally:
         fc.send_signal(signal.SIGTERM)
         err = fc.communicate(timeout=20)[1]
     assert fc.returncode == 0
-    lines = err.splitlines()
+    lines = "".join(early).splitlines() + err.splitlines()
     assert len([line for line in lines if "cannot send to ground station 255.255.255.255:9" in line]) == 1
     last = lines[-1]
     assert last.startswith("fc: stopped after 0 flights (") and "send_gcs " in last

@@ -20,8 +20,8 @@ from pymavlink.dialects.v20 import common as mav
 
 from quadlib import flightlog
 from quadlib.flightlog import COL
-from tests.pairs import claimed, pair
-from tests.rawgcs import Item, RawGCS, f32, f32_bytes, item_wire
+from tests.pairs import raw_pair, settled
+from tests.rawgcs import Item, f32, f32_bytes, item_wire
 
 R_EARTH_M = 6378137.0
 GLOBAL, LOCAL_NED, MISSION, GLOBAL_REL, LOCAL_ENU, GLOBAL_REL_INT = 0, 1, 2, 3, 4, 6
@@ -32,22 +32,14 @@ HOP = [Item(NAV_TAKEOFF, LOCAL_ENU, z=1.0), Item(NAV_WAYPOINT, LOCAL_ENU, x=4000
 
 @pytest.fixture(scope="module")
 def link(tmp_path_factory):
-    with claimed() as instance, pair(instance, tmp_path_factory.mktemp("logs"), connect=False):
-        g = RawGCS(instance)
-        try:
-            g.wait_ready()
-            yield g
-        finally:
-            g.close()
+    with raw_pair(tmp_path_factory.mktemp("logs")) as g:
+        yield g
 
 
 @pytest.fixture
 def gcs(link):
-    link.settle()
-    try:
-        yield link
-    finally:
-        link.settle()
+    with settled(link) as g:
+        yield g
 
 
 @pytest.fixture(scope="module")

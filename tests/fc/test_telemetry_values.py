@@ -23,8 +23,8 @@ from scipy.spatial.transform import Rotation
 
 from quadlib import flightlog
 from quadlib.flightlog import COL
-from tests.pairs import claimed, pair
-from tests.rawgcs import SUB_LAND, Item, RawGCS, f32, px4_mode
+from tests.pairs import raw_pair, settled
+from tests.rawgcs import SUB_LAND, Item, f32, px4_mode
 
 R_EARTH_M = 6378137.0
 HOME = ("-33.8688", "151.2093", "58.5")       # --home, as typed
@@ -41,23 +41,14 @@ FAST = (mav.MAVLINK_MSG_ID_ATTITUDE, mav.MAVLINK_MSG_ID_LOCAL_POSITION_NED, mav.
 
 @pytest.fixture(scope="module")
 def link(tmp_path_factory):
-    with claimed() as instance, pair(instance, tmp_path_factory.mktemp("logs"), sim_args=("--speedup", "5"),
-                                     fc_args=("--home=" + ",".join(HOME),), connect=False):
-        g = RawGCS(instance)
-        try:
-            g.wait_ready()
-            yield g
-        finally:
-            g.close()
+    with raw_pair(tmp_path_factory.mktemp("logs"), sim_args=("--speedup", "5"), fc_args=("--home=" + ",".join(HOME),)) as g:
+        yield g
 
 
 @pytest.fixture
 def gcs(link):
-    link.settle()
-    try:
-        yield link
-    finally:
-        link.settle()
+    with settled(link) as g:
+        yield g
 
 
 def upload_ok(gcs, items):
