@@ -162,3 +162,14 @@ def test_the_mission_parameters_reach_the_reference_a_flight_logs():
     assert 2.0 + T_path + 3.0 < t[np.argmax(vyd > 0)] <= 2.0 + T_path + 3.0 + period + 1e-9   # after the hold
     assert vzd.min() == pytest.approx(-0.5, rel=1e-12)
     assert data[-1, C["seq"]] == len(items) - 1
+
+
+def test_a_waypoint_with_a_hold_time_holds_there_for_it():
+    # GIVEN a waypoint with param1 = 2.5 s (its hold time) THEN the plan holds its point 2.5 s
+    items = [M.Item(M.NAV_TAKEOFF, ENU, z=1.0), M.Item(M.NAV_WAYPOINT, ENU, param1=2.5, x=2.0, z=1.0),
+             M.Item(M.NAV_WAYPOINT, ENU, x=2.0, y=2.0, z=1.0), M.Item(M.NAV_LAND, ENU, x=2.0, y=2.0)]
+    plan = executor.mission_plan(items, M.Home(), (0.0, 0.0, 0.0), executor.Speeds())
+    assert [leg.kind for leg in plan.legs] == ["takeoff", "path", "hold", "path", "land"]
+    hold = plan.legs[2]
+    assert hold.duration_s == 2.5 and hold.fn(1.0)[0] == pytest.approx((2.0, 0.0, 1.0), abs=1e-12)
+    assert hold.seq == 1

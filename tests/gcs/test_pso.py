@@ -110,12 +110,13 @@ def hand_swarm(lo, hi, n, fitness_of, iterations, seed, lam=0.6, r1=1.8, r2=1.8,
     return xs, clamped, stopped
 
 
-def test_eq_43_44_with_the_velocity_clamp_and_the_bound_rule_step_by_step():
+@pytest.mark.parametrize("lam, r1, r2", [(0.6, 1.8, 1.8), (0.7, 1.2, 2.1)], ids=["paper", "r1-not-r2"])
+def test_eq_43_44_with_the_velocity_clamp_and_the_bound_rule_step_by_step(lam, r1, r2):
     lo, hi = [-1.0, 0.0, 10.0], [1.0, 5.0, 12.0]
     fitness = lambda x: np.sum((x - [0.9, 4.9, 10.1]) ** 2, axis=1)   # noqa: E731 — optimum near the bounds
-    xs, clamped, stopped = hand_swarm(lo, hi, 6, fitness, 4, seed=11)
+    xs, clamped, stopped = hand_swarm(lo, hi, 6, fitness, 4, seed=11, lam=lam, r1=r1, r2=r2)
     assert clamped > 0 and stopped > 0      # both rules act in this case, or it proves nothing
-    pso = PSO(lo, hi, PSOConfig(particles=6, iterations=4, seed=11))
+    pso = PSO(lo, hi, PSOConfig(particles=6, iterations=4, seed=11, inertia=lam, cognitive=r1, social=r2))
     s = pso.start()
     assert np.array_equal(s.x, xs[0])
     for k in range(4):
