@@ -21,7 +21,7 @@ from quadlib import mission as M
 from quadlib.flightlog import COL
 from quadlib.simlink import f32
 from quadlib.vehicle import Disturbances, load_vehicle
-from tests.pairs import hop_items
+from tests.missions import hop_items
 
 VEHICLE = load_vehicle()
 

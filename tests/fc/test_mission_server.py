@@ -8,7 +8,7 @@ from pymavlink.dialects.v20 import common as mavlink
 
 from fc.mission_server import MissionServer
 from quadlib import mission as M
-from tests.pairs import hop_items
+from tests.missions import hop_items
 
 GCS = mavlink.MAVLink(None, srcSystem=255, srcComponent=190)
 FC = mavlink.MAVLink(None, srcSystem=1, srcComponent=1)

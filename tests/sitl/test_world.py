@@ -133,3 +133,19 @@ def test_compiled_state_report_equals_the_plain_one_bit_for_bit():
         flat = lambda s: (*s.pos_ned_m, *s.vel_ned_m_s, *s.q_ned_frd, *s.rates_frd_rad_s)  # noqa: E731
         assert struct.pack("<13d", *flat(a)) == struct.pack("<13d", *flat(b))
         assert (a.landed, a.crashed, a.time_usec) == (b.landed, b.crashed, b.time_usec)
+
+
+def test_quadratic_drag_on_a_yawed_vehicle_acts_against_its_world_velocity():
+    """Drag is computed in the body frame (Rᵀ of the air velocity): yawed 0.7 rad, level, at
+    hover thrust, coasting 5 m/s East in still air, the vehicle still slows along East only,
+    as m v̇ = −k v² gives: v = v0 / (1 + k v0 t / m)."""
+    k, v0 = 0.05, 5.0
+    p = load_vehicle()
+    v = SimVehicle(p.replace(disturbances=Disturbances(drag_quadratic_n_s2_m2=k)), start_position_m=(0.0, 0.0, 1000.0),
+                   start_yaw_rad=0.7)
+    v.x[3] = v0
+    hover = (p.hover_rotor_speed_rad_s,) * 4
+    for n in range(1, 6):
+        v.advance(hover, 0.3)
+        assert v.x[3] == pytest.approx(v0 / (1 + k * v0 * 0.3 * n / p.mass_kg), abs=1e-9)
+        assert v.x[4] == pytest.approx(0.0, abs=1e-12)
