@@ -13,13 +13,15 @@ import numpy as np
 import pytest
 from scipy.integrate import quad
 
-from fc.flight import Outcome
+from fc.control import ControlModel, Reference
+from fc.executor import hold_plan
+from fc.flight import Flight, Outcome
 from fc.param_store import ParamStore
 from gcs import campaign
 from harness.closed_loop import fly_mission
 from quadlib import mission as M
 from quadlib.flightlog import COL
-from quadlib.simlink import f32
+from quadlib.simlink import VehicleSample, f32
 from quadlib.vehicle import Disturbances, load_vehicle
 from tests.missions import hop_items
 
@@ -144,3 +146,19 @@ def test_fitness_is_the_total_iae_plus_1000_unless_the_flight_completed(outcome)
     assert math.isfinite(iae) and iae > 0
     want = iae if outcome is Outcome.COMPLETED else 1000.0 + iae
     assert campaign.fitness(s) == pytest.approx(want, rel=1e-12)
+
+
+@pytest.mark.parametrize("phi, theta", [(0.0, 1.25), (1.25, 0.0), (0.95, 0.95), (0.8, 0.0), (0.0, -1.15)])
+def test_the_tilt_failsafe_is_the_angle_between_body_z_and_up(phi, theta):
+    """tilt = acos(cos φ cos θ), the angle of body z from the vertical, against FS_TILT_MAX
+    = 1.2 rad: pitch counts as much as roll, and both together more than either alone
+    (0.9 and 0.9 make 1.246 rad)."""
+    store = ParamStore("smc")
+    f = Flight(store.make_controller(ControlModel.from_params(VEHICLE), PERIOD_S), hold_plan((0.0, 0.0, 2.0)),
+               store.limits(), 0)
+    airborne = VehicleSample(0, (0.0, 0.0, -2.0), (0.0, 0.0, 0.0), (1.0, 0.0, 0.0, 0.0), (0.0, 0.0, 0.0), False, False)
+    x = (phi, 0.0, theta, 0.0, 0.0, 0.0, 2.0, 0.0, 0.0, 0.0, 0.0, 0.0)
+    outcome = f._judge(airborne, 0.1, x, Reference(pos_m=(0.0, 0.0, 2.0)), None)
+    tilt = {(0.0, 1.25): 1.25, (1.25, 0.0): 1.25, (0.95, 0.95): 1.2256, (0.8, 0.0): 0.8, (0.0, -1.15): 1.15}[(phi, theta)]
+    assert math.acos(math.cos(phi) * math.cos(theta)) == pytest.approx(tilt, abs=1e-4)   # by hand
+    assert outcome is (Outcome.DIVERGED_TILT if tilt > 1.2 else None)
