@@ -152,7 +152,7 @@ def test_fitness_is_the_total_iae_plus_1000_unless_the_flight_completed(outcome)
 def test_the_tilt_failsafe_is_the_angle_between_body_z_and_up(phi, theta):
     """tilt = acos(cos φ cos θ), the angle of body z from the vertical, against FS_TILT_MAX
     = 1.2 rad: pitch counts as much as roll, and both together more than either alone
-    (0.9 and 0.9 make 1.246 rad)."""
+    (0.95 and 0.95 make 1.2256 rad)."""
     store = ParamStore("smc")
     f = Flight(store.make_controller(ControlModel.from_params(VEHICLE), PERIOD_S), hold_plan((0.0, 0.0, 2.0)),
                store.limits(), 0)
