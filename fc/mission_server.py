@@ -101,6 +101,12 @@ class MissionServer:
         if up is None or msg.get_srcSystem() != up.peer[0]:
             return
         expected = len(up.items)
+        if getattr(msg, "mission_type", MISSION_TYPE_MISSION) != MISSION_TYPE_MISSION:
+            self.upload = None   # an item of a fence or rally list inside a mission upload
+            self._ack(peer, M.INVALID)
+            self.log(f"mission item {msg.seq} refused: mission_type {msg.mission_type} inside a mission upload; "
+                     f"old mission kept")
+            return
         if msg.seq != expected:
             self._request(now)  # a duplicate or one ahead: ask again for the one we need
             return

@@ -74,3 +74,18 @@ def test_an_item_that_arrives_resets_the_retries():
     s.handle(item(1, new[1]), 4.5)
     s.handle(item(2, new[2]), 4.6)
     assert s.items == new and sent[-1].type == M.ACCEPTED
+
+
+def test_an_item_of_another_mission_type_inside_an_upload_is_refused_and_the_old_mission_kept():
+    old = hop_items()
+    s, sent = server_with(old)
+    new = hop_items()
+    s.handle(wire(GCS.mission_count_encode(1, 1, 3, 0)), 0.0)
+    s.handle(item(0, new[0]), 0.0)
+    it = new[1]
+    fence = wire(GCS.mission_item_int_encode(1, 1, 1, it.frame, it.command, 0, 1, it.param1, it.param2, it.param3,
+                                             it.param4, *it.wire_int(), it.z, 1))   # mission_type 1: fence
+    sent.clear()
+    s.handle(fence, 0.0)
+    assert [(m.get_type(), m.type) for m in sent] == [("MISSION_ACK", M.INVALID)]
+    assert s.items == old and s.upload is None
