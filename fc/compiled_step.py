@@ -21,7 +21,6 @@ from fc import vehicle_state
 from fc.control import backstepping, mixer, outer, pid, smc, types
 from fc.control.gains import GAINS_TYPES
 from fc.control.types import wrap_pi
-from fc.vehicle_state import state_x
 from quadlib import frames
 from quadlib.jit import COMPILED, cache_follows, njit
 from quadlib.params import CONTROLLERS
@@ -62,7 +61,7 @@ def consts(controller) -> np.ndarray:
 @njit(cache=True)
 def _control_state(inp, k, x):
     """x1..x12 into ``x``; returns Ω (eq 23) of the last commands."""
-    s = state_x(inp[POS], inp[POS + 1], inp[POS + 2], inp[VEL], inp[VEL + 1], inp[VEL + 2],
+    s = vehicle_state.state_x(inp[POS], inp[POS + 1], inp[POS + 2], inp[VEL], inp[VEL + 1], inp[VEL + 2],
                 inp[Q], inp[Q + 1], inp[Q + 2], inp[Q + 3], inp[RATES], inp[RATES + 1], inp[RATES + 2])
     for j in range(12):
         x[j] = s[j]

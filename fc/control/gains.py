@@ -5,6 +5,7 @@ with them. Loaded from ``fc/gains/*.yaml`` or from parameter values."""
 from __future__ import annotations
 
 import dataclasses
+import math
 from pathlib import Path
 
 from quadlib.config import ConfigError, load_yaml_mapping
@@ -16,8 +17,9 @@ GAINS_DIR = Path(__file__).resolve().parent.parent / "gains"
 def _gains_type(name: str, section: str, doc: str, extra=()):
     """A frozen dataclass with one float field per row of ``section``, then ``extra``."""
     rows = section_params(section)
-    fields = [(p.key, float, dataclasses.field(default=p.default, metadata={"param": p}) if p.default == p.default
-               else dataclasses.field(metadata={"param": p})) for p in rows]
+    # a row without a default (NaN: the gains come from a file) makes a required field
+    fields = [(p.key, float, dataclasses.field(metadata={"param": p}) if math.isnan(p.default)
+               else dataclasses.field(default=p.default, metadata={"param": p})) for p in rows]
     cls = dataclasses.make_dataclass(name, fields + list(extra), frozen=True)
     cls.__module__ = __name__
     cls.__doc__ = doc + "\n\n" + "\n".join(f"{p.key}: {p.doc}, {p.unit} (MAVLink {p.name}, [{p.min:g}, {p.max:g}])"
