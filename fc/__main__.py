@@ -13,6 +13,7 @@ from quadlib.config import ConfigError
 from quadlib.lifecycle import on_stop, pin_to_cpu
 from quadlib.mission import Home
 from quadlib.params import CONTROLLERS
+from quadlib.signing import read_key
 from quadlib.simlink import CONTROL_HZ, gcs_port, sim_port
 from quadlib.spin import spin_for
 from quadlib.vehicle import DEFAULT_VEHICLE, load_vehicle
@@ -36,6 +37,9 @@ def main(argv=None) -> int:
     p.add_argument("--log-dir", default="runs/fc", help="flight logs go to LOG_DIR/instanceI/ (default runs/fc)")
     p.add_argument("--listen", default="127.0.0.1", metavar="ADDR",
                    help="address the ground-station port binds (default loopback; 0.0.0.0 for every interface)")
+    p.add_argument("--signing-key", metavar="FILE",
+                   help="MAVLink 2 signing: FILE holds a passphrase (as MAVProxy's 'signing key PASSPHRASE'); "
+                        "only commands, modes, parameter and mission writes signed with it are obeyed")
     args = p.parse_args(argv)
     try:
         outs = [parse_endpoint(u) for u in args.out]
@@ -54,15 +58,16 @@ def main(argv=None) -> int:
             pin_to_cpu(args.cpu)
         store = ParamStore(args.controller, args.gains)
         model = load_vehicle(args.vehicle)
+        key = read_key(args.signing_key) if args.signing_key else None
     except (ConfigError, ValueError) as exc:
         print(f"fc: {exc}", file=sys.stderr)
         return 2
     opt = Options(instance=args.instance, system_id=args.sysid, outs=outs, home=Home(lat, lon, alt),
                   log_dir=Path(args.log_dir), gcs_default=not args.no_default_gcs, control_hz=args.control_hz,
-                  spin_s=spin_for(args.cpu), listen=args.listen)
-    if not args.listen.startswith("127."):
-        print(f"fc: warning: listening on {args.listen}: any host that reaches this machine can command the "
-              f"vehicle (no MAVLink signing yet)", file=sys.stderr, flush=True)
+                  spin_s=spin_for(args.cpu), listen=args.listen, signing_key=key)
+    if not args.listen.startswith("127.") and key is None:
+        print(f"fc: warning: listening on {args.listen} without --signing-key: any host that reaches this "
+              f"machine can command the vehicle", file=sys.stderr, flush=True)
     warm_up()  # before binding: a peer that reaches us never waits on the compiler
     try:
         ap = Autopilot(model, store, opt)
@@ -73,10 +78,12 @@ def main(argv=None) -> int:
     on_stop(lambda: setattr(ap, "running", False), args.exit_with_parent)
     print(f"fc: instance {args.instance}, {args.controller}, simulator udp 127.0.0.1:{sim_port(args.instance)}, "
           f"ground stations udp 127.0.0.1:{gcs_port(args.instance)} (listening on "
-          f"{ap.gcs_sock.getsockname()[1]})", file=sys.stderr, flush=True)
+          f"{ap.gcs_sock.getsockname()[1]}{', MAVLink 2 signing required' if key else ''})",
+          file=sys.stderr, flush=True)
     ap.run()
     counts = ", ".join(f"{k} {v}" for k, v in sorted(ap.counts.items())) or "no send or receive errors"
-    print(f"fc: stopped after {ap.vehicle.flights_flown} flights ({counts})", file=sys.stderr, flush=True)
+    print(f"fc: stopped after {ap.vehicle.flights_flown} flights ({counts}; {ap.authority.refused} writes "
+          f"refused)", file=sys.stderr, flush=True)
     return 0
 
 

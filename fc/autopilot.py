@@ -27,6 +27,7 @@ from pymavlink.dialects.v20 import common as mav
 
 from fc import compiled_step as kernel
 from fc import executor
+from fc.authority import Authority
 from fc.commands import CommandTable
 from fc.control import ControlModel
 from fc.flight import Flight
@@ -57,6 +58,7 @@ class Options:
     control_hz: float = simlink.CONTROL_HZ         # must match the simulator's
     listen: str = "127.0.0.1"                      # the address the GCS socket binds (loopback unless asked)
     spin_s: float = SPIN_S                         # 0 when pinned to the simulator's CPU (quadlib.spin)
+    signing_key: bytes | None = None               # MAVLink 2 signing: obey only writes signed with it
 
 
 def warm_up() -> None:
@@ -104,6 +106,8 @@ class Autopilot:
         self.tele = Telemetry(self.mav, self.send_gcs, self.vehicle, self.missions, opt.home, opt.instance)
         self.commands = CommandTable(self.vehicle, self.missions, self.tele, self._ack, self.text)
         self.services = (self.missions, self.param_server, self.commands)   # each: handle(msg, now) -> bool
+        self.authority = Authority(self.mav, self.vehicle, ack=self._ack, param_echo=self.param_server.echo,
+                                   mission_ack=self.missions.ack, text=self.text, key=opt.signing_key)
         self.last_log: Path | None = None
 
     # -- sockets -------------------------------------------------------------------
@@ -280,15 +284,20 @@ class Autopilot:
         now = time.monotonic()
         if addr not in self.endpoints:
             self._learn_peer(addr, now)
-        self.vehicle.on_gcs_heard(now)
+        if self.authority.heard_from_trusted(msgs):
+            self.vehicle.on_gcs_heard(now)
         for m in msgs:
             target = getattr(m, "target_system", None)
             if target not in (None, 0, self.opt.system_id):
                 continue
             try:
+                if not self.authority.admit(m, addr, now):
+                    continue
+                was_armed = self.vehicle.armed
                 for service in self.services:
                     if service.handle(m, now):
                         break
+                self.authority.after(m, addr, now, was_armed)
             except Exception as exc:  # noqa: BLE001 — the last line of defence: one datagram never ends a flight
                 self.warn("handler_error", f"a {m.get_type()} from {addr[0]}:{addr[1]} raised "
                                            f"{type(exc).__name__}: {exc}; it was dropped")

@@ -37,7 +37,7 @@ class MissionServer:
         self.version = 0       # bumps on every change
 
     # -- helpers -------------------------------------------------------------------
-    def _ack(self, peer, result: int, mission_type: int = 0) -> None:
+    def ack(self, peer, result: int, mission_type: int = 0) -> None:
         self.send(self.mav.mission_ack_encode(peer[0], peer[1], result, mission_type))
 
     def _request(self, now: float) -> None:
@@ -62,13 +62,13 @@ class MissionServer:
             self._on_request(msg, peer, kind == "MISSION_REQUEST_INT")
         elif kind == "MISSION_CLEAR_ALL":
             if mtype not in (MISSION_TYPE_MISSION, MISSION_TYPE_ALL):
-                self._ack(peer, M.ACCEPTED, mtype)
+                self.ack(peer, M.ACCEPTED, mtype)
             elif self.locked:
-                self._ack(peer, M.DENIED, mtype)
+                self.ack(peer, M.DENIED, mtype)
                 self.log("mission clear refused: a mission is being flown")
             else:
                 self._replace([])
-                self._ack(peer, M.ACCEPTED, mtype)
+                self.ack(peer, M.ACCEPTED, mtype)
         elif kind == "MISSION_SET_CURRENT":
             self.set_current(msg.seq)
         elif kind == "MISSION_ACK":
@@ -80,18 +80,18 @@ class MissionServer:
 
     def _on_count(self, msg, peer, mtype, now):
         if mtype != MISSION_TYPE_MISSION:
-            self._ack(peer, M.ACCEPTED if msg.count == 0 else M.UNSUPPORTED, mtype)
+            self.ack(peer, M.ACCEPTED if msg.count == 0 else M.UNSUPPORTED, mtype)
             return
         if self.locked:
-            self._ack(peer, M.DENIED)
+            self.ack(peer, M.DENIED)
             self.log("mission upload refused: a mission is being flown")
             return
         if msg.count > M.MAX_ITEMS:
-            self._ack(peer, M.NO_SPACE)
+            self.ack(peer, M.NO_SPACE)
             return
         if msg.count == 0:
             self._replace([])
-            self._ack(peer, M.ACCEPTED)
+            self.ack(peer, M.ACCEPTED)
             return
         self.upload = Upload(msg.count, peer)
         self._request(now)
@@ -103,7 +103,7 @@ class MissionServer:
         expected = len(up.items)
         if getattr(msg, "mission_type", MISSION_TYPE_MISSION) != MISSION_TYPE_MISSION:
             self.upload = None   # an item of a fence or rally list inside a mission upload
-            self._ack(peer, M.INVALID)
+            self.ack(peer, M.INVALID)
             self.log(f"mission item {msg.seq} refused: mission_type {msg.mission_type} inside a mission upload; "
                      f"old mission kept")
             return
@@ -114,7 +114,7 @@ class MissionServer:
         bad = M.validate_item(item, self.home)
         if bad is not None:
             self.upload = None
-            self._ack(peer, bad[0])
+            self.ack(peer, bad[0])
             self.log(f"mission item {msg.seq} refused: {bad[1]}; old mission kept")
             return
         up.items.append(item)
@@ -122,14 +122,14 @@ class MissionServer:
         if len(up.items) == up.count:
             self.upload = None
             self._replace(up.items)
-            self._ack(peer, M.ACCEPTED)
+            self.ack(peer, M.ACCEPTED)
             self.log(f"mission of {len(self.items)} items accepted")
         else:
             self._request(now)
 
     def _on_request(self, msg, peer, as_int: bool):
         if getattr(msg, "mission_type", 0) != MISSION_TYPE_MISSION or not 0 <= msg.seq < len(self.items):
-            self._ack(peer, M.INVALID_SEQUENCE, getattr(msg, "mission_type", 0))
+            self.ack(peer, M.INVALID_SEQUENCE, getattr(msg, "mission_type", 0))
             return
         it = self.items[msg.seq]
         args = (peer[0], peer[1], msg.seq, it.frame, it.command, int(msg.seq == self.current), it.autocontinue,
@@ -157,7 +157,7 @@ class MissionServer:
             return
         if up.retries >= RETRIES:
             self.upload = None
-            self._ack(up.peer, M.OPERATION_CANCELLED)
+            self.ack(up.peer, M.OPERATION_CANCELLED)
             self.log(f"mission upload timed out at item {len(up.items)}; old mission kept")
             return
         up.retries += 1

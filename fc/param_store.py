@@ -91,6 +91,13 @@ class ParamServer:
             return False
         return True
 
+    def echo(self, name: str) -> None:
+        """The PARAM_VALUE of ``name`` as held now (a refused write's answer); nothing for an
+        unknown name."""
+        index = INDEX.get(name)
+        if index is not None:
+            self._value(index)
+
     def _value(self, index: int) -> None:
         spec = PARAMS[index]
         self.send(self.mav.param_value_encode(spec.name.encode(), self.store.values[spec.name], spec.type,

@@ -36,13 +36,21 @@ def _gains(controller: str, path: str | None) -> dict:
     return {} if path is None else gains_params(controller, path)
 
 
+def _key(args):
+    """The signing key of --signing-key FILE, or None."""
+    from quadlib.signing import read_key
+
+    return read_key(args.signing_key) if args.signing_key else None
+
+
 def cmd_launch(args) -> int:
     from gcs.processes import Pair, free_instance, ports
 
     instance = args.instance if args.instance is not None else free_instance()
     n, e, d = (float(v) for v in args.start_ned.split(","))
+    signed = ("--signing-key", args.signing_key) if _key(args) else ()
     pair = Pair(instance, args.controller, (n, e, d), args.speedup, Path(args.log_dir),
-                sim_args=("--exit-with-parent",), fc_args=("--exit-with-parent",))
+                sim_args=("--exit-with-parent",), fc_args=("--exit-with-parent", *signed))
     try:   # from here on, Ctrl-C at any moment stops both children
         pair.start()
         _, gcs_port, fc_port = ports(instance)
@@ -52,6 +60,9 @@ def cmd_launch(args) -> int:
         print(f"  QGroundControl: listens on {gcs_port} by default (instance 0)")
         print(f"  MAVProxy:       mavproxy.py --master=udpin:127.0.0.1:{gcs_port}")
         print(f"  MAVSDK:         udpin://0.0.0.0:{gcs_port}")
+        if signed:
+            print("  signing:        commands must be signed; in MAVProxy: signing key <the passphrase in "
+                  f"{args.signing_key}>")
         print("Ctrl-C stops both.", flush=True)
         while pair.alive():
             time.sleep(0.2)
@@ -79,7 +90,7 @@ def cmd_upload(args) -> int:
     from quadlib import mission as M
 
     mission = missionfile.load(args.mission)
-    link = Link(args.connect, timeout_s=args.timeout)
+    link = Link(args.connect, timeout_s=args.timeout, signing_key=_key(args))
     try:
         result = link.upload(mission.items)
     finally:
@@ -99,13 +110,14 @@ def cmd_fly(args) -> int:
     gains = _gains(args.controller, args.gains)
     out = Path(args.out) if args.out else Path("runs") / f"fly-{args.controller}-{datetime.now():%Y%m%d-%H%M%S}"
     if args.connect:
-        link = Link(args.connect, timeout_s=20)
+        link = Link(args.connect, timeout_s=20, signing_key=_key(args))
         try:
             summary, data = fly.fly(link, mission, args.controller, gains)
         finally:
             link.close()
     else:
-        summary, data = fly.fly_on_new_pair(mission, args.controller, gains, out / "fc-logs", args.speedup)
+        summary, data = fly.fly_on_new_pair(mission, args.controller, gains, out / "fc-logs", args.speedup,
+                                            signing_key_file=args.signing_key)
     fly.write_outputs(out, summary, data)
     print(f"{args.controller}: {summary['outcome'].lower().replace('_', ' ')}, {summary['flight_time_s']:.2f} s "
           f"of flight in {summary['wall_time_s']:.2f} s of wall time")
@@ -210,6 +222,8 @@ def main(argv=None) -> int:
     s.add_argument("--speedup", type=float, default=1.0, help="1 = real time (default), 0 = as fast as possible")
     s.add_argument("--start-ned", default="0,3,0", help="initial position N,E,D in m (default: the figure-8 start)")
     s.add_argument("--log-dir", default="runs/fc")
+    s.add_argument("--signing-key", metavar="FILE",
+                   help="the FC obeys only writes signed with the passphrase in FILE (MAVLink 2 signing)")
     s.set_defaults(func=cmd_launch)
     s = sub.add_parser("export", help="write a .plan or .waypoints file")
     s.add_argument("mission")
@@ -220,6 +234,7 @@ def main(argv=None) -> int:
     s.add_argument("mission")
     s.add_argument("--connect", required=True, help="e.g. udpin:127.0.0.1:14550")
     s.add_argument("--timeout", type=float, default=10.0)
+    s.add_argument("--signing-key", metavar="FILE", help="MAVLink 2 signing with the passphrase in FILE")
     s.set_defaults(func=cmd_upload)
     s = sub.add_parser("fly", help="fly a mission and print the indices")
     s.add_argument("mission")
@@ -228,6 +243,8 @@ def main(argv=None) -> int:
     s.add_argument("--connect", help="fly an already running flight controller, e.g. udpin:127.0.0.1:14550")
     s.add_argument("--speedup", type=float, default=0.0, help="0 = as fast as possible (default), 1 = real time")
     s.add_argument("--out", help="output folder (default runs/fly-<controller>-<time>)")
+    s.add_argument("--signing-key", metavar="FILE", help="sign with the passphrase in FILE (and, for the pair "
+                                                         "fly starts, make its FC require it)")
     s.set_defaults(func=cmd_fly)
     s = sub.add_parser("tune", help="PSO tuning campaign (paper section 4)")
     s.add_argument("--controller", choices=CONTROLLERS, required=True)

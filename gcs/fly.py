@@ -10,7 +10,7 @@ from pathlib import Path
 from gcs.link import Link, LinkError
 from gcs.missionfile import Mission
 from gcs.processes import Pair, claim_instance
-from quadlib import flightlog
+from quadlib import flightlog, signing
 from quadlib import mission as M
 from quadlib.indices import INDEX_NAMES
 from quadlib.config import load_yaml_mapping
@@ -67,13 +67,17 @@ def fly(link: Link, mission: Mission, controller: str, gains: dict | None = None
 
 
 def fly_on_new_pair(mission: Mission, controller: str, gains: dict | None, log_dir: Path, speedup: float = 0.0,
-                    sim_args: tuple = ()):
-    """Start a pair on a free instance (``sim_args`` for the simulator, e.g. a --vehicle),
+                    sim_args: tuple = (), signing_key_file: str | None = None):
+    """Start a pair on a free instance (``sim_args`` for the simulator, e.g. a --vehicle;
+    ``signing_key_file``: the FC requires MAVLink 2 signing with that key and the link signs),
     fly ``mission`` once, stop the pair; returns fly()'s (summary, log array)."""
+    key = signing.read_key(signing_key_file) if signing_key_file else None
+    fc_args = ("--signing-key", str(signing_key_file)) if signing_key_file else ()
     instance, claim = claim_instance()
     try:
-        with Pair(instance, controller, mission.start_ned, speedup, log_dir, sim_args=sim_args) as pair:
-            link = Link(pair.url, timeout_s=20)
+        with Pair(instance, controller, mission.start_ned, speedup, log_dir, sim_args=sim_args,
+                  fc_args=fc_args) as pair:
+            link = Link(pair.url, timeout_s=20, signing_key=key)
             try:
                 return fly(link, mission, controller, gains)
             finally:

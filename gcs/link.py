@@ -14,7 +14,7 @@ from pymavlink import mavutil
 from pymavlink.dialects.v20 import common as mav
 
 from quadlib import mission as M
-from quadlib import modes
+from quadlib import modes, signing
 from quadlib.params import BY_NAME
 
 MISSION_TIMEOUT_S = 1.5
@@ -34,10 +34,13 @@ class FlightReport:
 
 
 class Link:
-    def __init__(self, url: str, timeout_s: float = 10.0, system_id: int = 255):
+    def __init__(self, url: str, timeout_s: float = 10.0, system_id: int = 255, signing_key: bytes | None = None):
+        """Connect and wait for the flight controller's HEARTBEAT; with ``signing_key``
+        (quadlib.signing.read_key) everything sent is signed with it."""
         self.url = url
         self.conn = mavutil.mavlink_connection(url, source_system=system_id, source_component=190,
                                                dialect="common", autoreconnect=False)
+        self.me = (system_id, 190)
         self.texts: list[str] = []
         self._chunks: dict = {}
         self._last_hb_sent = 0.0
@@ -45,11 +48,15 @@ class Link:
         self._healthy_at = -1e9
         self.heartbeat_at = None   # monotonic time of the FC's last HEARTBEAT
         self._listened_at = 0.0    # when recv last returned
+        # say who we are first: on udpout to the FC's own port it hears of us only this way
+        self.conn.mav.heartbeat_send(mav.MAV_TYPE_GCS, mav.MAV_AUTOPILOT_INVALID, 0, 0, mav.MAV_STATE_ACTIVE)
         hb = self.wait(lambda m: m.get_type() == "HEARTBEAT" and m.autopilot != mav.MAV_AUTOPILOT_INVALID
                        and m.get_srcComponent() == mav.MAV_COMP_ID_AUTOPILOT1, timeout_s)
         if hb is None:
             raise LinkError(f"no flight-controller heartbeat on {url} within {timeout_s:g} s")
         self.target = (hb.get_srcSystem(), hb.get_srcComponent())
+        if signing_key is not None:   # only now: pymavlink replaces its codec when it first hears MAVLink 2
+            signing.enable(self.conn.mav, signing_key)
         self.heartbeat = hb
         self.heartbeat_at = time.monotonic()
 
@@ -101,6 +108,12 @@ class Link:
             self.texts.append("".join(parts[i] for i in sorted(parts)))
             del self._chunks[ident]
 
+    def _for_me(self, msg) -> bool:
+        """An answer addressed to this ground station (or to nobody in particular): the FC
+        answers every ground station on one socket, refusals of another one's writes too."""
+        target = (getattr(msg, "target_system", 0), getattr(msg, "target_component", 0))
+        return target[0] in (0, self.me[0]) and target[1] in (0, self.me[1])
+
     def wait(self, pred, timeout_s: float):
         end = time.monotonic() + timeout_s
         while True:
@@ -116,7 +129,8 @@ class Link:
         p = list(params) + [0.0] * (7 - len(params))
         for attempt in range(retries):
             self.conn.mav.command_long_send(*self.target, cmd, attempt, *p)
-            ack = self.wait(lambda m: m.get_type() == "COMMAND_ACK" and m.command == cmd, timeout_s)
+            ack = self.wait(lambda m: m.get_type() == "COMMAND_ACK" and m.command == cmd and self._for_me(m),
+                            timeout_s)
             if ack is not None:
                 return ack.result
         raise LinkError(f"no COMMAND_ACK for command {cmd} after {retries} tries")
@@ -160,8 +174,8 @@ class Link:
         self.conn.mav.mission_count_send(*self.target, len(items), 0)
         retries = 0
         while True:
-            m = self.wait(lambda m: m.get_type() in ("MISSION_REQUEST_INT", "MISSION_REQUEST", "MISSION_ACK"),
-                          MISSION_TIMEOUT_S)
+            m = self.wait(lambda m: m.get_type() in ("MISSION_REQUEST_INT", "MISSION_REQUEST", "MISSION_ACK")
+                          and self._for_me(m), MISSION_TIMEOUT_S)
             if m is None:
                 retries += 1
                 if retries > MISSION_RETRIES:

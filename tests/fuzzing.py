@@ -1,7 +1,7 @@
 """Seeded hostile datagrams for the processes' ports: random bytes, cut and oversize
 frames, frames with a valid CRC whose fields are random (every message of the common
-dialect, NaN and ±inf in float fields), and concatenations of them. The same seed gives
-the same datagrams."""
+dialect, NaN and ±inf in float fields), frames signed with a key nobody holds, and
+concatenations of them. The same seed gives the same datagrams."""
 from __future__ import annotations
 
 import math
@@ -15,13 +15,15 @@ _INT_RANGES = {"int8_t": (-128, 127), "uint8_t": (0, 255), "int16_t": (-2 ** 15,
                "int64_t": (-2 ** 63, 2 ** 63 - 1), "uint64_t": (0, 2 ** 64 - 1), "uint8_t_mavlink_version": (0, 255)}
 SPECIAL_FLOATS = (math.nan, math.inf, -math.inf, 0.0, -0.0, 3.4e38, -3.4e38, 1e-45)
 MESSAGES = sorted((c for c in mavlink.mavlink_map.values()), key=lambda c: c.id)
-# what a ground station may use to change the vehicle's state: obeyed from anyone today (no
-# signing, no "GCS in control" yet), so a fuzz run during a flight leaves these out
+# what a ground station may use to change the vehicle's state: obeyed from anyone while the
+# vehicle is disarmed and no signing key is set (fc.authority), so a fuzz run that must leave
+# the next flight untouched leaves these out until that flight has armed
 COMMANDING = {mavlink.MAVLINK_MSG_ID_COMMAND_LONG, mavlink.MAVLINK_MSG_ID_COMMAND_INT, mavlink.MAVLINK_MSG_ID_SET_MODE,
               mavlink.MAVLINK_MSG_ID_PARAM_SET, mavlink.MAVLINK_MSG_ID_MISSION_COUNT,
               mavlink.MAVLINK_MSG_ID_MISSION_CLEAR_ALL, mavlink.MAVLINK_MSG_ID_MISSION_SET_CURRENT,
               mavlink.MAVLINK_MSG_ID_MISSION_ITEM, mavlink.MAVLINK_MSG_ID_MISSION_ITEM_INT}
-KINDS = ("random bytes", "cut frame", "oversize frame", "random fields", "non-finite floats", "concatenation")
+KINDS = ("random bytes", "cut frame", "oversize frame", "random fields", "non-finite floats", "signed frame",
+         "concatenation")
 
 
 def _value(rng: random.Random, ftype: str, length: int, special: bool):
@@ -71,6 +73,13 @@ def datagrams(seed: int, n: int, mav=None, commanding: bool = True):
             data = random_message(rng, mav, commanding=commanding)
         elif kind == "non-finite floats":
             data = random_message(rng, mav, special=True, commanding=commanding)
+        elif kind == "signed frame":
+            signer = mavlink.MAVLink(None, srcSystem=mav.srcSystem, srcComponent=190)
+            signer.signing.secret_key = bytes(rng.randrange(256) for _ in range(32))
+            signer.signing.sign_outgoing = True
+            signer.signing.link_id = rng.randrange(256)
+            signer.signing.timestamp = rng.randrange(2 ** 48 - 2 ** 20)
+            data = random_message(rng, signer, special=rng.random() < 0.5, commanding=commanding)
         else:
             data = b"".join(random_message(rng, mav, special=rng.random() < 0.5, commanding=commanding) for _ in range(rng.randint(2, 6)))
         yield kind, data

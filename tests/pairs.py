@@ -44,14 +44,15 @@ def claimed():
 
 
 @contextlib.contextmanager
-def pair(instance: int, tmp_path, sim_args=(), fc_args=(), connect=True):
-    """(link, sim, fc): sitl starting at the figure-8's start (3, 0, 0), fc logging to tmp_path."""
+def pair(instance: int, tmp_path, sim_args=(), fc_args=(), connect=True, signing_key: bytes | None = None):
+    """(link, sim, fc): sitl starting at the figure-8's start (3, 0, 0), fc logging to tmp_path;
+    the link signs with ``signing_key`` if given."""
     sim = spawn("sitl", "--instance", str(instance), "--start-ned", "0,3,0", *sim_args)
     fc = spawn("fc", "--instance", str(instance), "--log-dir", str(tmp_path), *fc_args)
     link = None
     try:
         if connect:
-            link = Link(f"udpin:127.0.0.1:{14550 + 10 * instance}", timeout_s=20)
+            link = Link(f"udpin:127.0.0.1:{14550 + 10 * instance}", timeout_s=20, signing_key=signing_key)
             link.wait_ready()
         yield link, sim, fc
     finally:

@@ -69,10 +69,19 @@ def item_wire(msg) -> tuple:
 
 
 class RawGCS:
-    def __init__(self, instance: int, timeout_s: float = 30.0):
-        self.conn = mavutil.mavlink_connection(f"udpin:127.0.0.1:{14550 + 10 * instance}",
-                                               source_system=GCS_SYSTEM_ID, source_component=GCS_COMPONENT_ID,
+    def __init__(self, instance: int, timeout_s: float = 30.0, system_id: int = GCS_SYSTEM_ID,
+                 signing_key: bytes | None = None, second: bool = False):
+        """``signing_key``: sign everything sent with it (pymavlink's ``setup_signing``; what
+        arrives is read whether its signature checks or not). ``second``: another ground
+        station beside the one on udpin 14550+10·I — it talks first, to the FC's own port
+        (udpout 18570+10·I), and the FC answers whoever talks to it, as PX4 does."""
+        url = (f"udpout:127.0.0.1:{18570 + 10 * instance}" if second
+               else f"udpin:127.0.0.1:{14550 + 10 * instance}")
+        self.conn = mavutil.mavlink_connection(url, source_system=system_id, source_component=GCS_COMPONENT_ID,
                                                dialect="common", autoreconnect=False)
+        self.me = system_id
+        if second:
+            self.conn.mav.heartbeat_send(mav.MAV_TYPE_GCS, mav.MAV_AUTOPILOT_INVALID, 0, 0, mav.MAV_STATE_ACTIVE)
         self.texts: list[str] = []
         self.values: dict[str, float] = {}
         self.heartbeat = None
@@ -87,6 +96,8 @@ class RawGCS:
             raise AssertionError(f"no PX4 autopilot HEARTBEAT on udp {14550 + 10 * instance} within {timeout_s} s")
         self.target = (hb.get_srcSystem(), hb.get_srcComponent())
         # pymavlink switched to MAVLink 2 on the FC's first frame: from here on we send v2 too
+        if signing_key is not None:   # after that switch, which replaces pymavlink's codec
+            self.conn.setup_signing(signing_key, sign_outgoing=True, allow_unsigned_callback=lambda mav, i: True)
         self._beat = threading.Thread(target=self._heartbeats, daemon=True)
         self._beat.start()
 
@@ -174,15 +185,19 @@ class RawGCS:
         """Send one COMMAND_LONG; its COMMAND_ACK result, or None if none came."""
         p = [float(v) for v in params] + [0.0] * (7 - len(params))
         self.send("command_long", *self.target, cmd, 0, *p)
-        self.last_ack = ack = self.wait("COMMAND_ACK", lambda m: m.command == cmd, timeout_s)
+        self.last_ack = ack = self.wait("COMMAND_ACK", lambda m: m.command == cmd and self._for_me(m), timeout_s)
         return None if ack is None else ack.result
+
+    def _for_me(self, m) -> bool:
+        """An answer addressed to us or to no one in particular (the FC answers on one socket)."""
+        return getattr(m, "target_system", 0) in (0, self.me)
 
     def command_int(self, cmd: int, frame: int = mav.MAV_FRAME_GLOBAL, p1=0.0, p2=0.0, p3=0.0, p4=0.0,
                     x: int = 0, y: int = 0, z: float = 0.0, timeout_s: float = 5.0):
         """Send one COMMAND_INT; its COMMAND_ACK result, or None if none came."""
         self.send("command_int", *self.target, frame, cmd, 0, 0, float(p1), float(p2), float(p3), float(p4),
                   int(x), int(y), float(z))
-        self.last_ack = ack = self.wait("COMMAND_ACK", lambda m: m.command == cmd, timeout_s)
+        self.last_ack = ack = self.wait("COMMAND_ACK", lambda m: m.command == cmd and self._for_me(m), timeout_s)
         return None if ack is None else ack.result
 
     def fresh_heartbeat(self, timeout_s: float = 5.0):
@@ -258,7 +273,7 @@ class RawGCS:
         self.send("mission_count", *self.target, len(items), mav.MAV_MISSION_TYPE_MISSION)
         requested = []
         while True:
-            m = self.expect(("MISSION_REQUEST_INT", "MISSION_REQUEST", "MISSION_ACK"), None, timeout_s,
+            m = self.expect(("MISSION_REQUEST_INT", "MISSION_REQUEST", "MISSION_ACK"), self._for_me, timeout_s,
                             "during upload")
             if m.get_type() == "MISSION_ACK":
                 return m.type, requested

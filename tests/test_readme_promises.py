@@ -96,7 +96,30 @@ PROMISES = {
         "tests/fc/test_hostile_peers.py::test_a_second_flight_controller_on_a_busy_instance_is_refused_in_one_line"],
     "the 16 heard most\n  recently": ["tests/fc/test_hostile_peers.py::test_telemetry_goes_to_the_most_recent_peers_only"],
     "An exception in any one\n  datagram's handler is caught": [
-        "tests/fc/test_hostile_peers.py::test_thousands_of_malformed_datagrams_idle_and_in_flight_change_no_bit"],
+        "tests/fc/test_hostile_peers.py::test_thousands_of_malformed_datagrams_while_idle_change_no_bit",
+        "tests/fc/test_hostile_peers.py::test_idle_commanding_datagrams_never_kill_the_fc_and_with_a_key_change_nothing"],
+    "The one whose write armed it is **in control of that flight**": [
+        "tests/fc/test_authority.py::test_the_one_that_armed_is_in_control_and_the_others_are_refused_their_way",
+        "tests/fc/test_who_commands.py::test_in_flight_another_ground_station_cannot_disarm_land_or_rewrite",
+        "tests/fc/test_hostile_peers.py::test_thousands_of_datagrams_commanding_ones_too_during_a_flight_change_no_bit"],
+    "unless the one in control has been silent for 5 s": [
+        "tests/fc/test_authority.py::test_a_silent_ground_station_in_control_can_be_taken_over_and_disarming_frees_everyone"],
+    "only writes signed with the key pass; unsigned, wrongly signed and replayed ones": [
+        "tests/fc/test_authority.py::test_with_a_key_only_writes_signed_with_it_pass",
+        "tests/fc/test_authority.py::test_a_replayed_signed_write_is_refused",
+        "tests/fc/test_who_commands.py::test_without_the_key_every_write_is_refused_and_telemetry_still_flows",
+        "tests/fc/test_who_commands.py::test_pymavlinks_own_signing_with_the_key_commands"],
+    "Everything the FC sends is\n    signed": ["tests/fc/test_authority.py::test_the_fc_signs_what_it_sends_once_it_has_a_key"],
+    "SETUP_SIGNING sets the key while disarmed if none is set": [
+        "tests/fc/test_authority.py::test_setup_signing_sets_a_key_while_disarmed_then_only_its_signed_writes_pass",
+        "tests/fc/test_authority.py::test_setup_signing_is_refused_while_armed_or_unsigned_and_removed_only_signed"],
+    "`gcs launch/fly/upload --signing-key FILE` sign with the\n    same key": [
+        "tests/fc/test_who_commands.py::test_the_signed_ground_station_flies_the_bits_of_a_clean_flight",
+        "tests/gcs/test_signing_cli.py::test_gcs_fly_with_a_signing_key_flies_a_signed_pair"],
+    "printable ASCII characters without spaces": [
+        "tests/fc/test_who_commands.py::test_a_bad_key_file_is_refused_in_one_line"],
+    "`python -m pytest -m long`": [
+        "tests/fc/test_hostile_peers.py::test_long_fuzz_ten_times_as_many_idle_and_in_flight"],
     "nobody else may step, reset or retarget it": [
         "tests/sitl/test_lockstep_udp.py::test_a_second_peer_cannot_reset_step_or_steal_a_vehicle_in_flight"],
     "once the FC has sent no HEARTBEAT for 3 s": ["tests/gcs/test_liveness.py::test_gcs_fly_reports_a_silent_flight_controller_in_seconds"],

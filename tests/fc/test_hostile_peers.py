@@ -6,6 +6,7 @@ instance, sends telemetry to a bounded set of peers, and flies afterwards (and, 
 datagrams that do not command, during the fuzzing) the same bits as a clean flight."""
 from __future__ import annotations
 
+import hashlib
 import math
 import socket
 import subprocess
@@ -26,7 +27,7 @@ from quadlib import mission as M
 from quadlib.simlink import fc_port, sim_port
 from quadlib.vehicle import load_vehicle
 from tests.fuzzing import KINDS, datagrams
-from tests.pairs import claimed, hop_items, pair
+from tests.pairs import claimed, figure8_items, hop_items, pair
 
 IDLE_DATAGRAMS, FLIGHT_DATAGRAMS, SIM_DATAGRAMS = 7000, 3000, 10000   # 10,000 at each port
 
@@ -37,9 +38,9 @@ def fcpair(tmp_path_factory):
         yield link, fc, instance
 
 
-def clean_hop():
+def clean_hop(items=None):
     v = load_vehicle()
-    return np.array(fly_mission(v, v, ParamStore("smc"), hop_items(), M.Home()).rows)
+    return np.array(fly_mission(v, v, ParamStore("smc"), items or hop_items(), M.Home()).rows)
 
 
 def fly(link):
@@ -128,27 +129,89 @@ def send_all(port, items, stop=None):
     return kinds
 
 
-def test_thousands_of_malformed_datagrams_idle_and_in_flight_change_no_bit(fcpair):
+def test_thousands_of_malformed_datagrams_while_idle_change_no_bit(fcpair):
     link, fc, instance = fcpair
     before = link.params()
-    kinds = send_all(fc_port(instance), datagrams(2026, IDLE_DATAGRAMS))
+    kinds = send_all(fc_port(instance), datagrams(2026, IDLE_DATAGRAMS, commanding=False))
     kinds += send_all(sim_port(instance), datagrams(2027, SIM_DATAGRAMS))
     assert set(kinds) == set(KINDS) and sum(kinds.values()) == IDLE_DATAGRAMS + SIM_DATAGRAMS
     time.sleep(0.3)
     assert fc.poll() is None and link.params() == before     # nothing it obeyed changed a parameter
     assert np.array_equal(fly(link), clean_hop())
-    # now during a flight: everything but the messages that command (see tests/fuzzing.py)
-    stop = threading.Event()
-    sent = {}
-    t = threading.Thread(target=lambda: sent.update(send_all(fc_port(instance), datagrams(7, FLIGHT_DATAGRAMS,
-                                                                                      commanding=False), stop)))
-    link.reset_vehicle()
-    assert link.upload(hop_items()) == M.ACCEPTED
-    t.start()
-    try:
-        rep = link.fly_mission(timeout_s=60)
-    finally:
-        stop.set()
-        t.join()
-    assert fc.poll() is None and sum(sent.values()) > 0
-    assert np.array_equal(flightlog.read(rep.log_path)[0], clean_hop())
+
+
+PASSPHRASE = "fuzzing-test-passphrase"
+
+
+@pytest.mark.parametrize("signed", [False, True], ids=["open", "signed"])
+def test_idle_commanding_datagrams_never_kill_the_fc_and_with_a_key_change_nothing(tmp_path, instance, signed):
+    """Disarmed and without a key the FC obeys any ground station (README), so what these
+    datagrams command may change the vehicle: then only the process's life is judged. With
+    ``--signing-key`` none of it is obeyed: parameters, mission and the next flight's bits
+    stay."""
+    key_args, key = (), None
+    if signed:
+        (tmp_path / "key").write_text(PASSPHRASE)
+        key_args, key = ("--signing-key", str(tmp_path / "key")), hashlib.sha256(PASSPHRASE.encode()).digest()
+    with pair(instance, tmp_path, fc_args=key_args, signing_key=key) as (link, sim, fc):
+        link.reset_vehicle()
+        assert link.upload(hop_items()) == M.ACCEPTED
+        before = link.params()
+        kinds = send_all(fc_port(instance), datagrams(2028, IDLE_DATAGRAMS))
+        assert set(kinds) == set(KINDS)
+        time.sleep(0.3)
+        assert fc.poll() is None and link.wait(lambda m: m.get_type() == "HEARTBEAT", 2.5) is not None
+        if signed:
+            assert link.params() == before and len(link.download()) == len(hop_items())
+            link.reset_vehicle()
+            assert np.array_equal(flightlog.read(link.fly_mission(timeout_s=60).log_path)[0], clean_hop())
+
+
+def fuzz_a_flight(tmp_path, instance, n_datagrams: int, seed: int, items=None):
+    """A hop (or ``items``) flown at real time by gcs.link while, from the moment it armed, another socket
+    fires ``n_datagrams`` fuzz datagrams (commanding ones included) at the FC's port:
+    (kinds sent while armed, flight log, the FC's refused-writes line)."""
+    from tests.rawgcs import RawGCS
+
+    with pair(instance, tmp_path, sim_args=("--speedup", "1")) as (link, sim, fc):
+        link.reset_vehicle()
+        assert link.upload(items or hop_items()) == M.ACCEPTED
+        watcher = RawGCS(instance, system_id=200, second=True)
+        report = {}
+        flight = threading.Thread(target=lambda: report.update(rep=link.fly_mission(timeout_s=120)))
+        try:
+            watcher.wait_ready()
+            flight.start()
+            watcher.expect("HEARTBEAT", lambda m: m.get_srcComponent() == 1
+                           and m.base_mode & mav.MAV_MODE_FLAG_SAFETY_ARMED, 5.0, "armed")
+            kinds = send_all(fc_port(instance), datagrams(seed, n_datagrams))
+            still_armed = watcher.armed()
+        finally:
+            flight.join()
+            watcher.close()
+        assert fc.poll() is None and still_armed   # all of it landed during the flight
+        return kinds, flightlog.read(report["rep"].log_path)[0]
+
+
+def test_thousands_of_datagrams_commanding_ones_too_during_a_flight_change_no_bit(tmp_path, instance):
+    kinds, log = fuzz_a_flight(tmp_path, instance, FLIGHT_DATAGRAMS, 7)
+    assert set(kinds) == set(KINDS) and sum(kinds.values()) == FLIGHT_DATAGRAMS
+    assert np.array_equal(log, clean_hop())
+
+
+@pytest.mark.long
+def test_long_fuzz_ten_times_as_many_idle_and_in_flight(tmp_path, instance):
+    """``python -m pytest -m long``: 100,000 datagrams at each port idle (70,000 of them
+    not commanding at the FC, then 30,000 that may command), 30,000 at the FC in flight."""
+    with pair(instance, tmp_path / "idle") as (link, sim, fc):
+        before = link.params()
+        kinds = send_all(fc_port(instance), datagrams(12026, 10 * IDLE_DATAGRAMS, commanding=False))
+        kinds += send_all(sim_port(instance), datagrams(12027, 10 * SIM_DATAGRAMS))
+        time.sleep(0.5)
+        assert fc.poll() is None and link.params() == before
+        assert np.array_equal(fly(link), clean_hop())
+        kinds += send_all(fc_port(instance), datagrams(12028, 10 * FLIGHT_DATAGRAMS))
+        time.sleep(0.5)
+        assert fc.poll() is None and sum(kinds.values()) == 10 * (IDLE_DATAGRAMS + SIM_DATAGRAMS + FLIGHT_DATAGRAMS)
+    kinds, log = fuzz_a_flight(tmp_path / "flight", instance, 10 * FLIGHT_DATAGRAMS, 17, figure8_items())
+    assert np.array_equal(log, clean_hop(figure8_items()))

@@ -71,4 +71,6 @@ def fly_with(mission, action, telemetry):
     assert mission.start_mission() == MissionRawResult.SUCCESS
     assert landed.wait(60), f"MAVSDK saw in_air {in_air}"
     assert wait_until(lambda: not telemetry.armed(), 10)    # auto-disarm after touchdown
-    assert armed[-1] is False and not telemetry.in_air()
+    # MAVSDK calls subscribers from its own thread: its last call may come a moment after armed() reads False
+    assert wait_until(lambda: armed and armed[-1] is False, 5), armed
+    assert not telemetry.in_air()
