@@ -126,17 +126,23 @@ def step_breakdown(mission: Mission, controller: str, steps: int = 2000) -> dict
             "mavlink_codec_us": 1e6 * (t_codec + t_sim - t_phys) / steps}
 
 
-def full_system(mission: Mission, controller: str, repeat: int, out: Path):
-    """(start-up seconds of ``repeat`` pairs, wall seconds of ``repeat`` flights on the first
-    one, their logs). Start-up: from launching both processes to a connected link."""
+def full_system(mission: Mission, controller: str, repeat: int, out: Path, key_file: Path | None = None,
+                pairs: int | None = None):
+    """(start-up seconds of ``pairs`` (default ``repeat``) pairs, wall seconds of ``repeat``
+    flights on the first one, their logs). Start-up: from launching both processes to a
+    connected link. ``key_file``: the FC requires MAVLink 2 signing with it, the link signs."""
+    from quadlib import signing
+
+    key = signing.read_key(key_file) if key_file else None
+    fc_args = ("--signing-key", str(key_file)) if key_file else ()
     instance, claim = claim_instance(300)
     startups, walls, logs = [], [], []
     try:
-        for k in range(repeat):
+        for k in range(repeat if pairs is None else pairs):
             t0 = time.perf_counter()
-            pair = Pair(instance, controller, mission.start_ned, 0.0, out / "fc-logs").start()
+            pair = Pair(instance, controller, mission.start_ned, 0.0, out / "fc-logs", fc_args=fc_args).start()
             try:
-                link = Link(pair.url, timeout_s=30)
+                link = Link(pair.url, timeout_s=30, signing_key=key)
                 startups.append(time.perf_counter() - t0)
                 for _ in range(repeat if k == 0 else 0):
                     summary, data = flying.fly(link, mission, controller)
@@ -148,6 +154,92 @@ def full_system(mission: Mission, controller: str, repeat: int, out: Path):
     finally:
         os.close(claim)
     return startups, walls, logs
+
+
+def signing_cost(mission: Mission, controller: str, repeat: int, out: Path, rounds: int = 3) -> dict:
+    """What MAVLink 2 signing costs (README, Speed).
+
+    1. The ground-station link signed, as ``--signing-key`` makes it (the FC then signs all
+       its telemetry and checks every write): full-system flights without and with a key,
+       ``rounds`` rounds of ``repeat`` flights each, alternated, on one pair each; wall
+       time per control step. The logs must be bit-identical to the unsigned flight's.
+    2. The simulator link is not signed (loopback, between the two processes of one pair,
+       guarded by the driver rule); what signing it would add to a lockstep step: the
+       simulator signs its state datagram (two frames), the FC checks both and signs its
+       controls frame, the simulator checks that: four SHA-256 signatures per step, timed
+       on the real frames with hashlib, and with pymavlink's own ``sign_packet``."""
+    import hashlib
+
+    from pymavlink.dialects.v20 import common as mavlink
+
+    from quadlib import signing, simlink, wire
+    from quadlib.vehicle import load_vehicle
+    from sitl.server import LockstepServer, ServerOptions
+    from sitl.world import SimVehicle
+
+    out.mkdir(parents=True, exist_ok=True)
+    key_file = out / "bench-signing.key"
+    key_file.write_text("quadtune-bench-passphrase\n")
+    walls = {"unsigned": [], "signed": []}
+    logs = []
+    for _ in range(rounds):
+        for name, kf in (("unsigned", None), ("signed", key_file)):
+            _, w, lg = full_system(mission, controller, repeat, out, kf, pairs=1)
+            walls[name] += w
+            logs += lg
+    for lg in logs[1:]:
+        if not np.array_equal(lg, logs[0]):
+            raise BenchError("a signed flight did not fly the unsigned flight's bits")
+    steps = len(logs[0])
+    per_step = {k: stats([1e6 * w / steps for w in v]) for k, v in walls.items()}
+    # 2: the frames of one lockstep step
+    v = load_vehicle()
+    server = LockstepServer(SimVehicle(v, start_position_m=(*mission.start_m, 0.0)), None, ServerOptions(),
+                            log=sys.stderr)
+    sent = []
+    server._send = sent.append
+    server._send_state()
+    state = sent[-1]
+    fc_end = wire.FcEnd(simlink.new_mavlink(1, 1))
+    _, sample = fc_end.read(state)
+    controls = fc_end.controls(sample.time_usec, (0.25, 0.25, 0.25, 0.25))
+    codec = mavlink.MAVLink(None)
+    frames = [bytes(m.get_msgbuf()) for m in codec.parse_buffer(state)] + [bytes(controls)]
+    key = signing.key_from_passphrase("quadtune-bench-passphrase")
+    tail = bytes(7)
+    n = 20000
+    hash_us, pymav_us = [], []
+    signer = mavlink.MAVLink(None)
+    signing.enable(signer, key)
+    msgs = [codec.parse_buffer(f)[0] for f in frames]
+    for _ in range(5):
+        t0 = time.perf_counter()
+        for _ in range(n):
+            for f in frames:
+                hashlib.sha256(key + f + tail).digest()
+            hashlib.sha256(key + frames[-1] + tail).digest()   # the fourth: the controls frame, checked
+        hash_us.append(1e6 * (time.perf_counter() - t0) / n)
+        t0 = time.perf_counter()
+        for _ in range(n // 10):
+            for m, f in zip(msgs + msgs[-1:], frames + frames[-1:]):
+                m._msgbuf = bytearray(f)
+                m.sign_packet(signer)
+        pymav_us.append(1e6 * (time.perf_counter() - t0) / (n // 10))
+    return {"gcs_link_step_us": per_step, "flights_each": len(walls["signed"]), "control_steps": steps,
+            "bit_identical": True, "frame_bytes": [len(f) for f in frames],
+            "sim_link_hashlib_us_per_step": stats(hash_us), "sim_link_pymavlink_us_per_step": stats(pymav_us)}
+
+
+def signing_table(r: dict) -> str:
+    f = lambda s: f"{s['median']:.2f} ({s['min']:.2f}–{s['max']:.2f})"  # noqa: E731
+    g = r["gcs_link_step_us"]
+    return "\n".join([
+        f"MAVLink 2 signing, {r['flights_each']} flights each, {r['control_steps']} control steps, bit-identical: yes",
+        f"{'full system, unsigned':<40} {f(g['unsigned'])} µs per control step",
+        f"{'full system, FC with --signing-key':<40} {f(g['signed'])} µs per control step",
+        f"{'sim link if signed: 4 SHA-256 (hashlib)':<40} {f(r['sim_link_hashlib_us_per_step'])} µs per step "
+        f"(frames of {', '.join(map(str, r['frame_bytes']))} bytes)",
+        f"{'  the same with pymavlink sign_packet':<40} {f(r['sim_link_pymavlink_us_per_step'])} µs per step"])
 
 
 def campaign_throughput(mission: Mission, controller: str, workers: int, missions: int, out: Path,
@@ -247,11 +339,18 @@ def main(argv=None) -> int:
     p.add_argument("--workers", type=int, help="parallel pairs (default: one per core)")
     p.add_argument("--json", help="also write the figures as JSON")
     p.add_argument("--out", default="runs/bench")
+    p.add_argument("--signing", action="store_true", help="only what MAVLink 2 signing costs (signing_cost)")
     args = p.parse_args(argv)
     if args.repeat < 1 or args.campaign_missions < 1 or (args.workers is not None and args.workers < 1):
         p.error("--repeat, --campaign-missions and --workers must be positive")
     try:
         mission = missionfile.load(args.mission)
+        if args.signing:
+            r = signing_cost(mission, args.controller, args.repeat, Path(args.out))
+            print(signing_table(r))
+            if args.json:
+                write_json(r, Path(args.json))
+            return 0
         r = run(mission, args.controller, args.repeat, args.campaign_missions, args.workers, Path(args.out))
     except ConfigError as exc:
         print(f"bench: {exc}", file=sys.stderr)
