@@ -9,7 +9,6 @@ import json
 import signal
 import subprocess
 import sys
-import time
 
 import numpy as np
 
@@ -19,6 +18,7 @@ from harness.closed_loop import fly_mission
 from quadlib import flightlog
 from quadlib.simlink import fc_port, gcs_port
 from quadlib.vehicle import load_vehicle
+from tests import mavproxy
 from tests.paths import FIGURE8, ROOT
 
 PASSPHRASE = "correct-horse-battery"
@@ -45,25 +45,6 @@ def test_gcs_fly_with_a_signing_key_flies_a_signed_pair(tmp_path):
     assert summary["iae"] == flightlog.log_indices(rows)["total"]["iae"] and summary["outcome"] == "COMPLETED"
 
 
-def mavproxy(port: int, commands: list[tuple[float, str]], cwd, seconds: float = 40.0) -> str:
-    """MAVProxy's output after typing ``commands`` at its prompt, each after its pause (s)."""
-    proc = subprocess.Popen(["mavproxy.py", f"--master=udpin:127.0.0.1:{port}", "--nowait",
-                             "--default-modules=signing,cmdlong,arm,mode"], stdin=subprocess.PIPE,
-                            stdout=subprocess.PIPE, stderr=subprocess.STDOUT, text=True, cwd=cwd)
-    try:
-        for pause, line in commands:
-            time.sleep(pause)
-            proc.stdin.write(line + "\n")
-            proc.stdin.flush()
-    finally:
-        proc.terminate()     # MAVProxy does not stop at the end of its input
-        try:
-            return proc.communicate(timeout=seconds)[0]
-        except subprocess.TimeoutExpired:
-            proc.kill()
-            return proc.communicate()[0]
-
-
 def test_mavproxy_commands_a_signed_launch_only_with_signing_key_and_gcs_upload_only_signed(tmp_path, instance):
     key = keyfile(tmp_path)
     launch = subprocess.Popen([sys.executable, "-m", "gcs", "launch", "--instance", str(instance), "--speedup", "0",
@@ -78,7 +59,7 @@ def test_mavproxy_commands_a_signed_launch_only_with_signing_key_and_gcs_upload_
         assert unsigned.returncode == 1 and "MISSION_ACK: MAV_MISSION_DENIED" in unsigned.stdout, unsigned
         signed = gcs("upload", FIGURE8, "--connect", url, "--signing-key", key)
         assert signed.returncode == 0 and "MISSION_ACK: MAV_MISSION_ACCEPTED (67 items)" in signed.stdout, signed
-        out = mavproxy(gcs_port(instance), [(6.0, "arm throttle"), (3.0, f"signing key {PASSPHRASE}"),
+        out = mavproxy.session(gcs_port(instance), [(6.0, "arm throttle"), (3.0, f"signing key {PASSPHRASE}"),
                                             (1.0, "arm throttle"), (3.0, "disarm"), (3.0, "")], tmp_path)
     finally:
         launch.send_signal(signal.SIGINT)
