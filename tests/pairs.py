@@ -5,6 +5,7 @@ import contextlib
 import os
 import subprocess
 import sys
+import threading
 
 from gcs.link import Link
 from gcs.processes import claim_instance
@@ -87,3 +88,36 @@ def settled(g):
         yield g
     finally:
         g.settle()
+
+
+@contextlib.contextmanager
+def flying_beside(instance: int, tmp_path, items=None, system_id: int = 200):
+    """A mission (default the hop) flown at real time (the simulator at --speedup 1) by
+    gcs.link in a thread, and beside it a second ground station (tests.rawgcs.RawGCS, on the
+    FC's own port, system ``system_id``): yields (second, fc, result) once the vehicle is
+    armed; ``result["wait_end"]()`` waits for the flight's end inside the block; after the
+    block the flight has ended and result["log"] holds its log."""
+    from pymavlink.dialects.v20 import common as mav
+
+    from quadlib import flightlog
+    from quadlib import mission as M
+    from tests.rawgcs import RawGCS
+
+    with pair(instance, tmp_path, sim_args=("--speedup", "1")) as (link, sim, fc):
+        link.reset_vehicle()
+        assert link.upload(items or hop_items()) == M.ACCEPTED
+        second = RawGCS(instance, system_id=system_id, second=True)
+        result = {}
+        flight = threading.Thread(target=lambda: result.update(rep=link.fly_mission(timeout_s=120)))
+        result["wait_end"] = flight.join
+        try:
+            second.wait_ready()
+            flight.start()
+            second.expect("HEARTBEAT", lambda m: m.get_srcComponent() == 1
+                          and m.base_mode & mav.MAV_MODE_FLAG_SAFETY_ARMED, 5.0, "armed")
+            yield second, fc, result
+        finally:
+            if flight.ident is not None:
+                flight.join()
+            second.close()
+        result["log"] = flightlog.read(result["rep"].log_path)[0]

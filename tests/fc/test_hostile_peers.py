@@ -11,7 +11,6 @@ import math
 import socket
 import subprocess
 import sys
-import threading
 import time
 from collections import Counter
 
@@ -27,7 +26,7 @@ from quadlib import mission as M
 from quadlib.simlink import fc_port, sim_port
 from quadlib.vehicle import load_vehicle
 from tests.fuzzing import KINDS, datagrams
-from tests.pairs import claimed, figure8_items, hop_items, pair
+from tests.pairs import claimed, figure8_items, flying_beside, hop_items, pair
 
 IDLE_DATAGRAMS, FLIGHT_DATAGRAMS, SIM_DATAGRAMS = 7000, 3000, 10000   # 10,000 at each port
 
@@ -168,29 +167,13 @@ def test_idle_commanding_datagrams_never_kill_the_fc_and_with_a_key_change_nothi
 
 
 def fuzz_a_flight(tmp_path, instance, n_datagrams: int, seed: int, items=None):
-    """A hop (or ``items``) flown at real time by gcs.link while, from the moment it armed, another socket
-    fires ``n_datagrams`` fuzz datagrams (commanding ones included) at the FC's port:
-    (kinds sent while armed, flight log, the FC's refused-writes line)."""
-    from tests.rawgcs import RawGCS
-
-    with pair(instance, tmp_path, sim_args=("--speedup", "1")) as (link, sim, fc):
-        link.reset_vehicle()
-        assert link.upload(items or hop_items()) == M.ACCEPTED
-        watcher = RawGCS(instance, system_id=200, second=True)
-        report = {}
-        flight = threading.Thread(target=lambda: report.update(rep=link.fly_mission(timeout_s=120)))
-        try:
-            watcher.wait_ready()
-            flight.start()
-            watcher.expect("HEARTBEAT", lambda m: m.get_srcComponent() == 1
-                           and m.base_mode & mav.MAV_MODE_FLAG_SAFETY_ARMED, 5.0, "armed")
-            kinds = send_all(fc_port(instance), datagrams(seed, n_datagrams))
-            still_armed = watcher.armed()
-        finally:
-            flight.join()
-            watcher.close()
-        assert fc.poll() is None and still_armed   # all of it landed during the flight
-        return kinds, flightlog.read(report["rep"].log_path)[0]
+    """A hop (or ``items``) flown at real time by gcs.link while, from the moment it armed,
+    another socket fires ``n_datagrams`` fuzz datagrams (commanding ones included) at the
+    FC's port: (kinds sent, flight log)."""
+    with flying_beside(instance, tmp_path, items) as (watcher, fc, result):
+        kinds = send_all(fc_port(instance), datagrams(seed, n_datagrams))
+        assert watcher.armed() and fc.poll() is None   # all of it landed during the flight
+    return kinds, result["log"]
 
 
 def test_thousands_of_datagrams_commanding_ones_too_during_a_flight_change_no_bit(tmp_path, instance):

@@ -9,7 +9,6 @@ from __future__ import annotations
 import hashlib
 import subprocess
 import sys
-import threading
 
 import numpy as np
 import pytest
@@ -20,7 +19,7 @@ from harness.closed_loop import fly_mission
 from quadlib import flightlog
 from quadlib import mission as M
 from quadlib.vehicle import load_vehicle
-from tests.pairs import claimed, hop_items, pair
+from tests.pairs import claimed, flying_beside, hop_items, pair
 from tests.rawgcs import FORCE, PX4_AUTO, SUB_LOITER, Item, RawGCS
 
 PASSPHRASE = "quadtune-test-passphrase"
@@ -38,6 +37,15 @@ def clean_hop():
 
 def flown(link, rep):
     return flightlog.read(rep.log_path)[0]
+
+
+def retried(g: RawGCS, cmd: int, *params: float, tries: int = 3):
+    """A command sent again when no COMMAND_ACK came, as ground stations do (UDP)."""
+    for _ in range(tries):
+        result = g.command_long(cmd, *params)
+        if result is not None:
+            return result
+    return None
 
 
 def attempt_every_write(g: RawGCS) -> dict:
@@ -125,29 +133,16 @@ def test_a_bad_key_file_is_refused_in_one_line(tmp_path, content, says):
 
 # -- without a key: the ground station that armed is in control ----------------------------
 def test_in_flight_another_ground_station_cannot_disarm_land_or_rewrite(tmp_path, instance):
-    with pair(instance, tmp_path, sim_args=("--speedup", "1")) as (link, sim, fc):
-        link.reset_vehicle()
-        assert link.upload(hop_items()) == M.ACCEPTED
-        g = RawGCS(instance, system_id=200, second=True)
-        report = {}
-        flight = threading.Thread(target=lambda: report.update(rep=link.fly_mission(timeout_s=60)))
-        try:
-            g.wait_ready()
-            flight.start()
-            g.expect("HEARTBEAT", lambda m: m.get_srcComponent() == 1 and m.base_mode & mav.MAV_MODE_FLAG_SAFETY_ARMED,
-                     5.0, "armed")
-            answers = attempt_every_write(g)
-            still_flying = g.armed()
-        finally:
-            flight.join()
-            g.close()
-        assert answers == REFUSED and still_flying
-        assert any("255/190" in t and "is in control of this flight" in t for t in g.texts), g.texts
-        assert np.array_equal(flown(link, report["rep"]), clean_hop())
+    with flying_beside(instance, tmp_path) as (g, fc, result):
+        answers = attempt_every_write(g)
+        still_flying = g.armed()
+        result["wait_end"]()
         # disarmed again, the other ground station may write
-        g = RawGCS(instance, system_id=200, second=True)
-        try:
-            assert g.command_long(ARM, 1) == mav.MAV_RESULT_ACCEPTED
-            assert g.command_long(ARM, 0) == mav.MAV_RESULT_ACCEPTED
-        finally:
-            g.close()
+        g.expect("HEARTBEAT", lambda m: m.get_srcComponent() == 1
+                 and not m.base_mode & mav.MAV_MODE_FLAG_SAFETY_ARMED, 5.0, "disarmed after the flight")
+        after = [retried(g, ARM, 1), retried(g, ARM, 0)]
+        texts = list(g.texts)
+    assert answers == REFUSED and still_flying
+    assert any("255/190" in t and "is in control of this flight" in t for t in texts), texts
+    assert np.array_equal(result["log"], clean_hop())
+    assert after == [mav.MAV_RESULT_ACCEPTED] * 2
