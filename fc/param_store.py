@@ -1,6 +1,7 @@
 """The FC's parameter values, validated against quadlib.params, the controller they
 describe, and the parameter protocol that serves them (``ParamServer``). Values are kept as
-MAVLink carries them (float32), so what a GCS reads back is exactly what flies."""
+MAVLink carries them (float32, or int32 for an INT32 parameter), so what a GCS reads back
+is exactly what flies; INT32 values travel bytewise, as PX4 sends them."""
 from __future__ import annotations
 
 from pathlib import Path
@@ -12,10 +13,11 @@ from fc.control.gains import GAINS_DIR, gains_from_params
 from fc.executor import Speeds
 from fc.flight import Limits
 from quadlib.config import load_yaml_mapping
-from quadlib.params import BY_NAME, CONTROLLERS, OUTER_LOOP, PARAMS, gains_file_to_params
+from quadlib.params import BY_NAME, CONTROLLERS, OUTER_LOOP, PARAMS, from_wire, gains_file_to_params, to_wire
 from quadlib.simlink import f32
 
 INDEX: dict[str, int] = {p.name: i for i, p in enumerate(PARAMS)}   # param_id → param_index
+TYPE_NAMES = {t: e.name.removeprefix("MAV_PARAM_TYPE_") for t, e in mav.enums["MAV_PARAM_TYPE"].items()}
 
 
 class ParamStore:
@@ -68,8 +70,11 @@ class ParamServer:
     """The parameter microservice on the FC side (mavlink.io parameter protocol):
     PARAM_REQUEST_LIST → every PARAM_VALUE; PARAM_REQUEST_READ by index or, with index −1,
     by name → its PARAM_VALUE; PARAM_SET → the PARAM_VALUE now held (the old value when
-    refused, with a STATUSTEXT saying why; nothing for an unknown name). No sockets: built
-    with ``send(msg)`` and ``text(message, severity)``, as fc.mission_server.MissionServer."""
+    refused, with a STATUSTEXT saying why; nothing for an unknown name). An INT32 value is
+    carried bytewise (quadlib.params.to_wire), as PX4 does and AUTOPILOT_VERSION says
+    (PARAM_ENCODE_BYTEWISE); a PARAM_SET whose param_type is not the parameter's is refused,
+    since its float could be either encoding. No sockets: built with ``send(msg)`` and
+    ``text(message, severity)``, as fc.mission_server.MissionServer."""
 
     def __init__(self, store: ParamStore, mav_codec, send, text):
         self.store, self.mav, self.send, self.text = store, mav_codec, send, text
@@ -86,7 +91,7 @@ class ParamServer:
             if index is not None and 0 <= index < len(PARAMS):
                 self._value(index)
         elif kind == "PARAM_SET":
-            self._set(msg.param_id, msg.param_value)
+            self._set(msg.param_id, msg.param_value, msg.param_type)
         else:
             return False
         return True
@@ -100,15 +105,19 @@ class ParamServer:
 
     def _value(self, index: int) -> None:
         spec = PARAMS[index]
-        self.send(self.mav.param_value_encode(spec.name.encode(), self.store.values[spec.name], spec.type,
-                                              len(PARAMS), index))
+        self.send(self.mav.param_value_encode(spec.name.encode(), to_wire(spec.type, self.store.values[spec.name]),
+                                              spec.type, len(PARAMS), index))
 
-    def _set(self, name: str, value: float) -> None:
+    def _set(self, name: str, carried: float, param_type: int) -> None:
         index = INDEX.get(name)
         if index is None:
             self.text(f"PARAM_SET refused: unknown parameter {name}", mav.MAV_SEVERITY_WARNING)
             return
-        reason = self.store.set(name, value)
+        spec = PARAMS[index]
+        if param_type != spec.type:
+            reason = f"{name} is {TYPE_NAMES[spec.type]}, sent as {TYPE_NAMES.get(param_type, param_type)}"
+        else:
+            reason = self.store.set(name, from_wire(spec.type, carried))
         if reason:
             self.text(f"PARAM_SET refused: {reason}", mav.MAV_SEVERITY_WARNING)
         self._value(index)

@@ -15,7 +15,7 @@ from pymavlink.dialects.v20 import common as mav
 
 from quadlib import mission as M
 from quadlib import modes, signing
-from quadlib.params import BY_NAME
+from quadlib.params import BY_NAME, from_wire, to_wire
 
 MISSION_TIMEOUT_S = 1.5
 MISSION_RETRIES = 5
@@ -144,19 +144,24 @@ class Link:
 
     # -- parameters -----------------------------------------------------------------
     def set_param(self, name: str, value: float, timeout_s: float = 1.0, retries: int = 5) -> float:
-        """PARAM_SET and check the echo; returns the value the FC holds."""
+        """PARAM_SET and check the echo; returns the value the FC holds. An INT32 parameter
+        travels bytewise, as the FC (and PX4) encode it."""
         ptype = BY_NAME[name].type if name in BY_NAME else mav.MAV_PARAM_TYPE_REAL32
+        if ptype == mav.MAV_PARAM_TYPE_INT32 and not (math.isfinite(value) and value == int(value)):
+            raise LinkError(f"parameter {name} is an integer: {value!r} is not one")
         for _ in range(retries):
-            self.conn.mav.param_set_send(*self.target, name.encode(), float(value), ptype)
+            self.conn.mav.param_set_send(*self.target, name.encode(), to_wire(ptype, value), ptype)
             echo = self.wait(lambda m: m.get_type() == "PARAM_VALUE" and m.param_id == name, timeout_s)
             if echo is not None:
-                if echo.param_value != _f32(value):
+                held = from_wire(echo.param_type, echo.param_value)
+                if held != _f32(value):
                     why = self.texts[-1] if self.texts else ""
-                    raise LinkError(f"parameter {name} = {value!r} refused (still {echo.param_value!r}): {why}")
-                return echo.param_value
+                    raise LinkError(f"parameter {name} = {value!r} refused (still {held!r}): {why}")
+                return held
         raise LinkError(f"no PARAM_VALUE echo for {name} after {retries} tries")
 
     def params(self, timeout_s: float = 5.0) -> dict:
+        """{name: value} of every parameter, each decoded by the type its PARAM_VALUE states."""
         self.conn.mav.param_request_list_send(*self.target)
         got: dict = {}
         count = None
@@ -165,7 +170,7 @@ class Link:
             m = self.wait(lambda m: m.get_type() == "PARAM_VALUE", 0.5)
             if m is not None:
                 count = m.param_count
-                got[m.param_index] = (m.param_id, m.param_value)
+                got[m.param_index] = (m.param_id, from_wire(m.param_type, m.param_value))
         return {name: value for _, (name, value) in sorted(got.items())}
 
     # -- missions -------------------------------------------------------------------

@@ -7,6 +7,7 @@ Each controller gain also names the key it has in a gains file (``fc/gains/*.yam
 from __future__ import annotations
 
 import math
+import struct
 from dataclasses import dataclass
 
 REAL32, INT32 = 9, 6  # MAV_PARAM_TYPE_REAL32, MAV_PARAM_TYPE_INT32
@@ -84,6 +85,25 @@ def _table() -> list[ParamSpec]:
 PARAMS: tuple[ParamSpec, ...] = tuple(_table())
 BY_NAME: dict[str, ParamSpec] = {p.name: p for p in PARAMS}
 assert all(len(p.name) <= 16 for p in PARAMS)
+
+
+def to_wire(param_type: int, value: float) -> float:
+    """The float PARAM_VALUE/PARAM_SET carry for ``value`` of ``param_type``, as PX4 encodes
+    it (MAV_PROTOCOL_CAPABILITY_PARAM_ENCODE_BYTEWISE): a REAL32 is itself, an INT32's four
+    bytes are read as the float field's four bytes (2 → 2.8e-45, not 2.0)."""
+    if param_type == INT32:
+        if not (math.isfinite(value) and value == int(value) and -2**31 <= value < 2**31):
+            raise ValueError(f"{value!r} is not an int32")
+        return struct.unpack("<f", struct.pack("<i", int(value)))[0]
+    return value
+
+
+def from_wire(param_type: int, carried: float) -> float:
+    """The value a PARAM_VALUE/PARAM_SET field ``carried`` holds for ``param_type``
+    (to_wire's inverse): an INT32 is the int32 in the float field's four bytes, as a float."""
+    if param_type == INT32:
+        return float(struct.unpack("<i", struct.pack("<f", carried))[0])
+    return carried
 
 
 def section_params(section: str) -> list[ParamSpec]:

@@ -60,6 +60,14 @@ def f32_bytes(v: float) -> bytes:
     return struct.pack("<f", v)
 
 
+def param_value(msg) -> float:
+    """A PARAM_VALUE's value, decoded as PX4 encodes it (MAV_PROTOCOL_CAPABILITY_PARAM_ENCODE_BYTEWISE):
+    an INT32's four bytes stand in the float field (little-endian, as MAVLink packs it)."""
+    if msg.param_type == mav.MAV_PARAM_TYPE_INT32:
+        return float(struct.unpack("<i", struct.pack("<f", msg.param_value))[0])
+    return msg.param_value
+
+
 def item_wire(msg) -> tuple:
     """A MISSION_ITEM(_INT)'s fields with every float as its four wire bytes (so NaN and
     -0.0 compare as the bytes they are)."""
@@ -223,10 +231,13 @@ class RawGCS:
         self.expect("SYS_STATUS", lambda m: m.onboard_control_sensors_health & mav.MAV_SYS_STATUS_SENSOR_3D_GYRO,
                     timeout_s, "with a healthy simulator link")
 
-    def set_param(self, name: str, value: float, timeout_s: float = 3.0) -> float:
-        """PARAM_SET; the value of the PARAM_VALUE echo."""
-        self.send("param_set", *self.target, name.encode(), float(value), mav.MAV_PARAM_TYPE_REAL32)
-        return self.expect("PARAM_VALUE", lambda m: m.param_id == name, timeout_s, f"echo of {name}").param_value
+    def set_param(self, name: str, value: float, param_type: int = mav.MAV_PARAM_TYPE_REAL32,
+                  timeout_s: float = 3.0) -> float:
+        """PARAM_SET (an INT32 sent bytewise, as PX4 wants it); the value the PARAM_VALUE echo holds."""
+        carried = struct.unpack("<f", struct.pack("<i", int(value)))[0] if param_type == mav.MAV_PARAM_TYPE_INT32 \
+            else float(value)
+        self.send("param_set", *self.target, name.encode(), carried, param_type)
+        return param_value(self.expect("PARAM_VALUE", lambda m: m.param_id == name, timeout_s, f"echo of {name}"))
 
     def reset(self) -> None:
         """MAV_CMD_PREFLIGHT_REBOOT_SHUTDOWN param1 = 1: the vehicle back to its initial state."""

@@ -1,11 +1,12 @@
 """GIVEN the FC's parameter store and its parameter server (fc.param_store), with no sockets
 WHEN a ground station lists, reads and sets parameters THEN it is served as the README's
-"Parameters" says: every parameter of quadlib.params by name and index, values as float32,
-every PARAM_SET answered with PARAM_VALUE — the old value when refused, with a STATUSTEXT
+"Parameters" says: every parameter of quadlib.params by name and index, values as float32 — INT32 ones bytewise,
+as PX4 sends them, a PARAM_SET of the other type refused —, every PARAM_SET answered with PARAM_VALUE — the old value when refused, with a STATUSTEXT
 saying why — and a change takes effect at the next flight."""
 from __future__ import annotations
 
 import math
+import struct
 
 import pytest
 from pymavlink.dialects.v20 import common as mav
@@ -33,8 +34,21 @@ def values_of(sent):
     return [m for m in sent if m.get_type() == "PARAM_VALUE"]
 
 
+def bytewise(value: int) -> float:
+    """The float whose four bytes are the int32 ``value``'s (PX4's PARAM_ENCODE_BYTEWISE), by struct."""
+    return struct.unpack("<f", struct.pack("<i", value))[0]
+
+
+def held(msg) -> float:
+    """A PARAM_VALUE's value decoded bytewise by its param_type, by struct."""
+    if msg.param_type == INT32:
+        return float(struct.unpack("<i", struct.pack("<f", msg.param_value))[0])
+    return msg.param_value
+
+
 def param_set(name: str, value: float, ptype: int = REAL32):
-    return wire(gcs().param_set_encode(1, 1, name.encode(), value, ptype))
+    carried = bytewise(int(value)) if ptype == INT32 else value
+    return wire(gcs().param_set_encode(1, 1, name.encode(), carried, ptype))
 
 
 def test_the_index_is_each_parameters_position_and_covers_the_readmes_list():
@@ -48,9 +62,38 @@ def test_param_request_list_sends_every_parameter_once_with_its_index_and_the_co
     assert [m.param_index for m in got] == list(range(len(PARAMS)))
     assert {m.param_id for m in got} == set(README_NAMES)
     assert all(m.param_count == len(PARAMS) for m in got)
-    assert all(m.param_value == p.store.values[m.param_id] for m in got)
+    assert all(held(m) == p.store.values[m.param_id] for m in got)
     types = {m.param_id: m.param_type for m in got}
     assert types["CTRL_TYPE"] == types["FS_GCS_ACTION"] == INT32 and types["POS_KP"] == REAL32
+
+
+def test_int32_parameters_travel_bytewise_as_px4_sends_them():
+    p = Parts()                                            # smc: CTRL_TYPE 2
+    ctrl, = values_of(p.send(wire(gcs().param_request_read_encode(1, 1, b"CTRL_TYPE", -1))))
+    assert struct.pack("<f", ctrl.param_value) == b"\x02\x00\x00\x00"   # the int32 2's bytes, not 2.0's
+    assert ctrl.param_value != 2.0 and held(ctrl) == 2.0
+    echo, = values_of(p.send(param_set("CTRL_TYPE", 0, INT32)))
+    assert struct.pack("<f", echo.param_value) == b"\x00\x00\x00\x00" and p.store.controller_name == "pid"
+    echo, = values_of(p.send(param_set("FS_GCS_ACTION", 1, INT32)))
+    assert held(echo) == 1.0 == p.store.values["FS_GCS_ACTION"]
+    assert p.texts == []
+
+
+@pytest.mark.parametrize("name,carried,ptype,sent_as", [
+    ("CTRL_TYPE", 0.0, REAL32, "REAL32"),          # a float 0.0 (the C cast): refused, not taken as 0
+    ("FS_GCS_ACTION", 1.0, REAL32, "REAL32"),      # the float 1.0's bytes would be int 1065353216
+    ("POS_KP", bytewise(3), INT32, "INT32"),
+    ("POS_KP", 3.0, mav.MAV_PARAM_TYPE_UINT8, "UINT8"),
+])
+def test_a_param_set_of_the_wrong_type_is_refused_with_the_old_value(name, carried, ptype, sent_as):
+    p = Parts()
+    old = p.store.values[name]
+    echo, = values_of(p.send(wire(gcs().param_set_encode(1, 1, name.encode(), carried, ptype))))
+    assert echo.param_id == name and held(echo) == old and p.store.values[name] == old
+    assert echo.param_type == (INT32 if name != "POS_KP" else REAL32)
+    assert [t for t, s in p.texts if t == f"PARAM_SET refused: {name} is "
+            f"{'INT32' if echo.param_type == INT32 else 'REAL32'}, sent as {sent_as}"
+            and s == mav.MAV_SEVERITY_WARNING]
 
 
 def test_param_request_read_by_name_and_by_index():
@@ -78,14 +121,14 @@ def test_param_set_in_range_is_stored_as_float32_and_echoed():
 
 @pytest.mark.parametrize("name,value,why", [("MIS_CRUISE_SPD", 50.0, "outside"), ("FS_TILT_MAX", -1.0, "outside"),
                                             ("POS_KP", math.nan, "finite"), ("SMC_K1", math.inf, "finite"),
-                                            ("FS_GCS_ACTION", 0.5, "integer"), ("FS_GCS_ACTION", 2.0, "outside"),
+                                            ("FS_GCS_ACTION", -1.0, "outside"), ("FS_GCS_ACTION", 2.0, "outside"),
                                             ("CTRL_TYPE", 3.0, "outside")])
 def test_a_refused_param_set_is_answered_with_the_old_value_and_the_reason(name, value, why):
     p = Parts()
     old = p.store.values[name]
     sent = p.send(param_set(name, value, INT32 if name in ("FS_GCS_ACTION", "CTRL_TYPE") else REAL32))
     echo, = values_of(sent)
-    assert echo.param_id == name and echo.param_value == old and p.store.values[name] == old
+    assert echo.param_id == name and held(echo) == old and p.store.values[name] == old
     assert [t for t, s in p.texts if "PARAM_SET refused" in t and why in t and s == mav.MAV_SEVERITY_WARNING]
 
 
