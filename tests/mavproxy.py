@@ -28,3 +28,36 @@ def session(port: int, commands: list[tuple[float, str]], cwd, modules: str = MO
         except subprocess.TimeoutExpired:
             proc.kill()
             return proc.communicate()[0]
+
+
+def seconds_until(port: int, text: str, cwd, modules: str = MODULES, timeout_s: float = 30.0,
+                  master: str | None = None) -> tuple[float | None, str]:
+    """(wall seconds from starting ``mavproxy.py`` until it prints a line containing
+    ``text``, or None if it did not within ``timeout_s``; what it printed until then)."""
+    import selectors
+
+    t0 = time.monotonic()
+    proc = subprocess.Popen(["mavproxy.py", f"--master={master or f'udpin:127.0.0.1:{port}'}", "--nowait",
+                             f"--default-modules={modules}"], stdin=subprocess.PIPE,
+                            stdout=subprocess.PIPE, stderr=subprocess.STDOUT, text=True, cwd=cwd)
+    lines, took = [], None
+    try:
+        sel = selectors.DefaultSelector()
+        sel.register(proc.stdout, selectors.EVENT_READ)
+        while took is None and time.monotonic() - t0 < timeout_s:
+            if not sel.select(timeout=0.1):
+                continue
+            line = proc.stdout.readline()
+            if not line:
+                break
+            lines.append(line)
+            if text in line:
+                took = time.monotonic() - t0
+    finally:
+        proc.terminate()
+        try:
+            proc.communicate(timeout=10)
+        except subprocess.TimeoutExpired:
+            proc.kill()
+            proc.communicate()
+    return took, "".join(lines)
