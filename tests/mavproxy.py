@@ -30,29 +30,29 @@ def session(port: int, commands: list[tuple[float, str]], cwd, modules: str = MO
             return proc.communicate()[0]
 
 
-def seconds_until(port: int, text: str, cwd, modules: str = MODULES, timeout_s: float = 30.0,
-                  master: str | None = None) -> tuple[float | None, str]:
-    """(wall seconds from starting ``mavproxy.py`` until it prints a line containing
-    ``text``, or None if it did not within ``timeout_s``; what it printed until then)."""
+def timed_lines(port: int, until: str, cwd, modules: str = MODULES, timeout_s: float = 30.0,
+                master: str | None = None) -> list[tuple[float, str]]:
+    """[(wall seconds since ``mavproxy.py`` was started, line)] of what it prints, until a line
+    containing ``until`` (included) or ``timeout_s``; then it is stopped."""
     import selectors
 
     t0 = time.monotonic()
     proc = subprocess.Popen(["mavproxy.py", f"--master={master or f'udpin:127.0.0.1:{port}'}", "--nowait",
                              f"--default-modules={modules}"], stdin=subprocess.PIPE,
                             stdout=subprocess.PIPE, stderr=subprocess.STDOUT, text=True, cwd=cwd)
-    lines, took = [], None
+    lines: list[tuple[float, str]] = []
     try:
         sel = selectors.DefaultSelector()
         sel.register(proc.stdout, selectors.EVENT_READ)
-        while took is None and time.monotonic() - t0 < timeout_s:
+        while time.monotonic() - t0 < timeout_s:
             if not sel.select(timeout=0.1):
                 continue
             line = proc.stdout.readline()
             if not line:
                 break
-            lines.append(line)
-            if text in line:
-                took = time.monotonic() - t0
+            lines.append((time.monotonic() - t0, line.rstrip("\n")))
+            if until in line:
+                break
     finally:
         proc.terminate()
         try:
@@ -60,4 +60,4 @@ def seconds_until(port: int, text: str, cwd, modules: str = MODULES, timeout_s: 
         except subprocess.TimeoutExpired:
             proc.kill()
             proc.communicate()
-    return took, "".join(lines)
+    return lines
