@@ -22,14 +22,27 @@ DEFAULT_RATES_HZ = {
     mav.MAVLINK_MSG_ID_LOCAL_POSITION_NED: 10.0, mav.MAVLINK_MSG_ID_GLOBAL_POSITION_INT: 5.0,
     mav.MAVLINK_MSG_ID_HOME_POSITION: 0.5, mav.MAVLINK_MSG_ID_EXTENDED_SYS_STATE: 2.0,
     mav.MAVLINK_MSG_ID_MISSION_CURRENT: 1.0, mav.MAVLINK_MSG_ID_POSITION_TARGET_LOCAL_NED: 5.0,
+    mav.MAVLINK_MSG_ID_GPS_RAW_INT: 2.0,
 }
 
 
 NEEDS_SAMPLE = {mav.MAVLINK_MSG_ID_ATTITUDE, mav.MAVLINK_MSG_ID_LOCAL_POSITION_NED,
-                mav.MAVLINK_MSG_ID_GLOBAL_POSITION_INT}
+                mav.MAVLINK_MSG_ID_GLOBAL_POSITION_INT, mav.MAVLINK_MSG_ID_GPS_RAW_INT}
 BASE_MODE = (mav.MAV_MODE_FLAG_CUSTOM_MODE_ENABLED | mav.MAV_MODE_FLAG_AUTO_ENABLED | mav.MAV_MODE_FLAG_GUIDED_ENABLED
              | mav.MAV_MODE_FLAG_STABILIZE_ENABLED)
 SIM_HEALTHY_S = 1.0    # SYS_STATUS reports the sensors healthy while samples come this often
+# What the simulator stands in for, as PX4 reports it in SYS_STATUS: the inertial sensors,
+# magnetometer and barometer behind its state, the GPS, the motor outputs it is sent, the
+# attitude estimate (AHRS) it hands over. Present and enabled always, healthy while samples
+# come. No geofence bit: there is no fence (MAVProxy says "fence breach" when one turns unhealthy).
+SENSORS = (mav.MAV_SYS_STATUS_SENSOR_3D_GYRO | mav.MAV_SYS_STATUS_SENSOR_3D_ACCEL | mav.MAV_SYS_STATUS_SENSOR_3D_MAG
+           | mav.MAV_SYS_STATUS_SENSOR_ABSOLUTE_PRESSURE | mav.MAV_SYS_STATUS_SENSOR_GPS
+           | mav.MAV_SYS_STATUS_SENSOR_MOTOR_OUTPUTS | mav.MAV_SYS_STATUS_AHRS)
+PREARM = mav.MAV_SYS_STATUS_PREARM_CHECK   # present and enabled; healthy when arming would pass, or armed
+# The simulated GPS reports the simulator's position itself, with what an open-sky receiver
+# reports of its quality: a 3D fix, 10 satellites, HDOP 0.8 and VDOP 1.2 (eph, epv: DOP × 100).
+GPS_FIX, GPS_SATELLITES, GPS_EPH, GPS_EPV = mav.GPS_FIX_TYPE_3D_FIX, 10, 80, 120
+COG_UNKNOWN = 65535    # GPS_RAW_INT cog when the vehicle does not move over the ground
 
 
 class Telemetry:
@@ -54,6 +67,7 @@ class Telemetry:
             mav.MAVLINK_MSG_ID_MISSION_CURRENT: self._mission_current,
             mav.MAVLINK_MSG_ID_POSITION_TARGET_LOCAL_NED: self._target,
             mav.MAVLINK_MSG_ID_AUTOPILOT_VERSION: self._autopilot_version,
+            mav.MAVLINK_MSG_ID_GPS_RAW_INT: self._gps_raw,
         }
 
     def boot_ms(self) -> int:
@@ -90,7 +104,8 @@ class Telemetry:
         for mid, due in list(self.due.items()):
             if now >= due:
                 self.send_now(mid)
-                self.due[mid] = max(due + self.interval[mid], now)
+                nxt = due + self.interval[mid]
+                self.due[mid] = nxt if nxt > now else now + self.interval[mid]   # late: one interval from now, not at once
 
     def can_send(self, msg_id: int) -> bool:
         return msg_id in self.builders
@@ -117,9 +132,12 @@ class Telemetry:
                                          modes.auto(v.sub_mode), state)
 
     def _sys_status(self):
-        sensors = mav.MAV_SYS_STATUS_SENSOR_3D_GYRO | mav.MAV_SYS_STATUS_SENSOR_3D_ACCEL | mav.MAV_SYS_STATUS_SENSOR_GPS
-        healthy = sensors if self.vehicle.sim_heard_within(self.clock(), SIM_HEALTHY_S) else 0
-        return self.mav.sys_status_encode(sensors, sensors, healthy, 0, 12600, -1, 100, 0, 0, 0, 0, 0, 0)
+        now = self.clock()
+        healthy = SENSORS if self.vehicle.sim_heard_within(now, SIM_HEALTHY_S) else 0
+        if self.vehicle.armed or self.vehicle.prearm_failure(now) is None:   # the spec: healthy when armed
+            healthy |= PREARM
+        return self.mav.sys_status_encode(SENSORS | PREARM, SENSORS | PREARM, healthy, 0, 12600, -1, 100,
+                                          0, 0, 0, 0, 0, 0)
 
     def _attitude(self):
         s = self.vehicle.sample
@@ -130,17 +148,32 @@ class Telemetry:
         s = self.vehicle.sample
         return self.mav.local_position_ned_encode(self.boot_ms(), *s.pos_ned_m, *s.vel_ned_m_s)
 
+    def _global(self, s) -> tuple[int, int, int, int]:
+        """(lat, lon in 1e-7 degrees, altitude above mean sea level and above home in mm) of
+        sample ``s``: the home plus its local position on the home's tangent plane."""
+        e, n, u = frames.pos_ned_to_enu(*s.pos_ned_m)
+        lat, lon = self.home.to_global(e, n)
+        return (int(round(lat * 1e7)), int(round(lon * 1e7)), int(round((self.home.alt_m + u) * 1000)),
+                int(round(u * 1000)))
+
     def _global_position(self):
         s = self.vehicle.sample
-        home = self.home
-        e, n, u = frames.pos_ned_to_enu(*s.pos_ned_m)
-        lat, lon = home.to_global(e, n)
         _, _, yaw = frames.euler_zyx_from_quat(*s.q_ned_frd)
         hdg = int(round(math.degrees(yaw) * 100)) % 36000
         v = s.vel_ned_m_s
-        return self.mav.global_position_int_encode(self.boot_ms(), int(round(lat * 1e7)), int(round(lon * 1e7)),
-                                                   int(round((home.alt_m + u) * 1000)), int(round(u * 1000)),
+        return self.mav.global_position_int_encode(self.boot_ms(), *self._global(s),
                                                    *(int(round(c * 100)) for c in v), hdg)
+
+    def _gps_raw(self):
+        """The simulated GPS: GLOBAL_POSITION_INT's position (the same rounding), the ground
+        speed (cm/s) and course over ground (centidegrees from North, COG_UNKNOWN at rest)."""
+        s = self.vehicle.sample
+        lat, lon, alt_mm, _ = self._global(s)
+        vn, ve, _ = s.vel_ned_m_s
+        vel_cm_s = int(round(math.hypot(vn, ve) * 100))
+        cog = int(round(math.degrees(math.atan2(ve, vn)) * 100)) % 36000 if vel_cm_s > 0 else COG_UNKNOWN
+        return self.mav.gps_raw_int_encode(int((self.clock() - self.boot_s) * 1e6), GPS_FIX, lat, lon, alt_mm,
+                                           GPS_EPH, GPS_EPV, vel_cm_s, cog, GPS_SATELLITES)
 
     def _home(self):
         h = self.home
