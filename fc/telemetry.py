@@ -34,7 +34,10 @@ SIM_HEALTHY_S = 1.0    # SYS_STATUS reports the sensors healthy while samples co
 # What the simulator stands in for, as PX4 reports it in SYS_STATUS: the inertial sensors,
 # magnetometer and barometer behind its state, the GPS, the motor outputs it is sent, the
 # attitude estimate (AHRS) it hands over. Present and enabled always, healthy while samples
-# come. No geofence bit: there is no fence (MAVProxy says "fence breach" when one turns unhealthy).
+# come. There is no geofence: its bit is not present nor enabled, but healthy (nothing is
+# breached), as ArduPilot reports it: MAVProxy's fence module starts out believing the fence
+# healthy and says "fence breach" as soon as that health bit is clear, present or not.
+FENCE_NOT_BREACHED = mav.MAV_SYS_STATUS_GEOFENCE
 SENSORS = (mav.MAV_SYS_STATUS_SENSOR_3D_GYRO | mav.MAV_SYS_STATUS_SENSOR_3D_ACCEL | mav.MAV_SYS_STATUS_SENSOR_3D_MAG
            | mav.MAV_SYS_STATUS_SENSOR_ABSOLUTE_PRESSURE | mav.MAV_SYS_STATUS_SENSOR_GPS
            | mav.MAV_SYS_STATUS_SENSOR_MOTOR_OUTPUTS | mav.MAV_SYS_STATUS_AHRS)
@@ -133,7 +136,7 @@ class Telemetry:
 
     def _sys_status(self):
         now = self.clock()
-        healthy = SENSORS if self.vehicle.sim_heard_within(now, SIM_HEALTHY_S) else 0
+        healthy = FENCE_NOT_BREACHED | (SENSORS if self.vehicle.sim_heard_within(now, SIM_HEALTHY_S) else 0)
         if self.vehicle.armed or self.vehicle.prearm_failure(now) is None:   # the spec: healthy when armed
             healthy |= PREARM
         return self.mav.sys_status_encode(SENSORS | PREARM, SENSORS | PREARM, healthy, 0, 12600, -1, 100,

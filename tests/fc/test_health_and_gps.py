@@ -3,7 +3,7 @@ ground station reads SYS_STATUS and GPS_RAW_INT THEN they say what PX4's say: th
 accelerometer, magnetometer, barometer, GPS, motor outputs and AHRS present and enabled, healthy
 while the simulator's states come; the pre-arm check present, enabled and healthy exactly when
 COMPONENT_ARM_DISARM would be accepted (and while armed, as the MAVLink spec asks); no geofence
-bit; and a simulated GPS with a 3D fix, 10 satellites and the position of GLOBAL_POSITION_INT,
+present or enabled, its health bit set (not breached: MAVProxy reads a clear one as a breach); and a simulated GPS with a 3D fix, 10 satellites and the position of GLOBAL_POSITION_INT,
 both the home plus the local position on the tangent plane (computed here by hand), with ground
 speed and course over ground from the velocity. GPS_RAW_INT streams at 2 Hz by default, and
 REQUEST_MESSAGE and SET_MESSAGE_INTERVAL serve it."""
@@ -19,6 +19,7 @@ GYRO, ACCEL, MAG = mav.MAV_SYS_STATUS_SENSOR_3D_GYRO, mav.MAV_SYS_STATUS_SENSOR_
 BARO, GPS = mav.MAV_SYS_STATUS_SENSOR_ABSOLUTE_PRESSURE, mav.MAV_SYS_STATUS_SENSOR_GPS
 MOTORS, AHRS, PREARM = mav.MAV_SYS_STATUS_SENSOR_MOTOR_OUTPUTS, mav.MAV_SYS_STATUS_AHRS, mav.MAV_SYS_STATUS_PREARM_CHECK
 SENSORS = GYRO | ACCEL | MAG | BARO | GPS | MOTORS | AHRS
+FENCE = mav.MAV_SYS_STATUS_GEOFENCE
 R_EARTH_M = 6378137.0   # WGS-84 equatorial radius
 
 
@@ -34,15 +35,13 @@ def test_sys_status_reports_the_simulated_sensors_present_enabled_and_healthy_an
     p = Parts(HOP)
     before = sys_status(p)
     assert before.onboard_control_sensors_present == before.onboard_control_sensors_enabled == SENSORS | PREARM
-    assert before.onboard_control_sensors_health == 0                      # no simulator heard yet
+    assert before.onboard_control_sensors_health == FENCE                  # no simulator heard yet
     p.ready()
     st = sys_status(p)
-    assert st.onboard_control_sensors_health == SENSORS | PREARM
-    for field in (st.onboard_control_sensors_present, st.onboard_control_sensors_enabled,
-                  st.onboard_control_sensors_health):
-        assert not field & mav.MAV_SYS_STATUS_GEOFENCE
+    assert st.onboard_control_sensors_health == SENSORS | PREARM | FENCE
+    assert not (st.onboard_control_sensors_present | st.onboard_control_sensors_enabled) & FENCE
     p.now += 1.5                                                           # the simulator falls silent
-    assert sys_status(p).onboard_control_sensors_health == 0
+    assert sys_status(p).onboard_control_sensors_health == FENCE
 
 
 def test_the_prearm_bit_is_healthy_exactly_when_arming_would_be_accepted():
@@ -64,7 +63,7 @@ def test_prearm_is_unhealthy_on_a_crashed_vehicle_whose_sensors_are_healthy():
     p = Parts(HOP)
     p.feed(sample(0, crashed=True))
     st = sys_status(p)
-    assert st.onboard_control_sensors_health == SENSORS and p.arm() == mav.MAV_RESULT_DENIED
+    assert st.onboard_control_sensors_health == SENSORS | FENCE and p.arm() == mav.MAV_RESULT_DENIED
 
 
 def by_hand(e_m: float, n_m: float, u_m: float) -> tuple[int, int, int]:

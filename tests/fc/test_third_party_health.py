@@ -1,0 +1,60 @@
+"""GIVEN a real sitl + fc pair WHEN MAVSDK (the PyPI ``mavsdk`` package, its own MAVLink stack in
+C++) watches SYS_STATUS, HOME_POSITION and GPS_RAW_INT THEN its health says what the FC does:
+not armable without a mission (the FC refuses to arm), armable once a valid mission is held and
+arming is then accepted; global and home position ok; a 3D GPS fix with 10 satellites; and
+MAVProxy, its fence module loaded and watching the same SYS_STATUS, reports no "fence breach"
+(it says so whenever the geofence health bit is clear, present or not) and a 3D GPS fix."""
+from __future__ import annotations
+
+from mavsdk import ComponentType, Configuration, Mavsdk
+from mavsdk.plugins.action import Action, ActionError
+from mavsdk.plugins.mission_raw import MissionItem, MissionRaw, MissionRawResult
+from mavsdk.plugins.telemetry import FixType, Telemetry
+
+from tests import mavproxy
+from tests.fc.test_third_party_mavsdk import wait_until
+from tests.pairs import hop_items, pair
+
+
+def test_mavsdk_health_and_gps_info_match_what_the_fc_would_do(tmp_path, instance):
+    with pair(instance, tmp_path, connect=False):
+        sdk = Mavsdk(Configuration.create_with_component_type(ComponentType.GROUND_STATION))
+        sdk.add_any_connection(f"udpin://0.0.0.0:{14550 + 10 * instance}")
+        system = sdk.first_autopilot(20.0)
+        assert system is not None
+        telemetry, action, mission = Telemetry(system), Action(system), MissionRaw(system)
+        try:
+            assert wait_until(lambda: telemetry.health().is_global_position_ok, 10), telemetry.health()
+            assert wait_until(lambda: telemetry.health().is_home_position_ok, 10), telemetry.health()
+            assert wait_until(lambda: telemetry.gps_info().num_satellites > 0, 10)
+            gps = telemetry.gps_info()
+            assert gps.num_satellites == 10 and gps.fix_type == FixType.FIX_3D
+            health = telemetry.health()
+            assert not health.is_armable, health                      # no mission yet: the FC refuses
+            try:
+                action.arm()
+                refused = False
+            except ActionError:
+                refused = True
+            assert refused
+            items = [MissionItem(seq=i, frame=it.frame, command=it.command, current=int(i == 0), autocontinue=1,
+                                 param1=it.param1, param2=it.param2, param3=it.param3, param4=it.param4,
+                                 x=it.wire_int()[0], y=it.wire_int()[1], z=it.z, mission_type=0)
+                     for i, it in enumerate(hop_items())]
+            assert mission.upload_mission(items) == MissionRawResult.SUCCESS
+            assert wait_until(lambda: telemetry.health().is_armable, 5), telemetry.health()
+            action.arm()                                              # raises if the FC refuses
+            assert wait_until(telemetry.armed, 3)
+            action.disarm()
+            assert wait_until(lambda: not telemetry.armed(), 3)
+        finally:   # plugins and system must go before the Mavsdk instance, or it aborts
+            del telemetry, action, mission, system
+            sdk.destroy()
+
+
+def test_mavproxy_sees_no_fence_and_a_gps_fix(tmp_path, instance):
+    with pair(instance, tmp_path):
+        out = mavproxy.session(14550 + 10 * instance, [(6.0, "status GPS_RAW_INT"), (1.0, "")], tmp_path,
+                               modules=mavproxy.MODULES + ",fence")
+    assert "fence breach" not in out and "Unloading module fence" in out, out     # the module was there
+    assert "fix_type : 3" in out and "satellites_visible : 10" in out, out
