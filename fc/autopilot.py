@@ -34,7 +34,7 @@ from fc.flight import Flight
 from fc.mission_server import MissionServer
 from fc.param_store import ParamServer, ParamStore
 from fc.state_machine import VehicleStateMachine
-from fc.telemetry import Telemetry
+from fc.telemetry import Telemetry, TextChunks
 from quadlib import flightlog, simlink, wire
 from quadlib import mission as M
 from quadlib.spin import SPIN_S, block_in_recv, recv_blocking, recv_spinning
@@ -96,6 +96,7 @@ class Autopilot:
         self.sim_mav = simlink.new_mavlink(opt.system_id, simlink.FC_COMPONENT_ID)
         self.sim_end = wire.FcEnd(self.sim_mav)   # the hot path's frames, compiled
         self._open_sockets()
+        self.text_chunks = TextChunks()
         self.missions = MissionServer(self.mav, self.send_gcs, opt.home, self.text)
         self.param_server = ParamServer(store, self.mav, self.send_gcs, self.text)
         self.vehicle = VehicleStateMachine(
@@ -160,15 +161,8 @@ class Autopilot:
     def text(self, message: str, severity: int = mav.MAV_SEVERITY_INFO) -> None:
         """STATUSTEXT to the GCS (chunked past 50 characters) and a line on stderr."""
         print(f"fc: {message}", file=self.log, flush=True)
-        raw = message.encode()
-        if len(raw) <= 50:
-            self.send_gcs(self.mav.statustext_encode(severity, raw))
-            return
-        ident = (self.vehicle.flights_flown * 7919 + len(raw)) % 65535 + 1
-        for i in range(0, len(raw), 50):
-            self.send_gcs(self.mav.statustext_encode(severity, raw[i:i + 50], ident, i // 50))
-        if len(raw) % 50 == 0:
-            self.send_gcs(self.mav.statustext_encode(severity, b"", ident, len(raw) // 50))
+        for text, ident, seq in self.text_chunks.split(message):
+            self.send_gcs(self.mav.statustext_encode(severity, text, ident, seq))
 
     def _publish(self, msg_id: int) -> None:
         self.tele.send_now(msg_id)
@@ -189,8 +183,7 @@ class Autopilot:
                 "instance": self.opt.instance}
         flightlog.write(path, data, meta)
         self.last_log = path.resolve()
-        severity = mav.MAV_SEVERITY_INFO if summary["completed"] else mav.MAV_SEVERITY_WARNING
-        self.text(f"flight {number} ended: {f.outcome.value}", severity)
+        self.text(f"flight {number} ended: {f.outcome.value}", f.outcome.severity(f.kind))
         tb = self.tele.boot_ms()
         for name, value in (("IAE", summary["iae"]), ("ISE", summary["ise"]), ("ITAE", summary["itae"]),
                             ("ITSE", summary["itse"]), ("FLIGHT_T", summary["flight_time_s"]),

@@ -10,6 +10,8 @@ import enum
 import math
 from dataclasses import dataclass
 
+from pymavlink.dialects.v20 import common as mav
+
 from fc.control import Controller
 from fc.executor import Plan
 from fc.step import control_step
@@ -33,6 +35,22 @@ class Outcome(enum.Enum):
     @property
     def diverged(self) -> bool:
         return self.name.startswith("DIVERGED") or self is Outcome.CONTROLLER_FAULT
+
+    def severity(self, kind: str) -> int:
+        """The MAV_SEVERITY its STATUSTEXT carries, the flight's last leg being ``kind``: a
+        landing where one was flown (the mission's, or a LAND mode's — asked for by a ground
+        station or by the GCS-lost failsafe, which warned on its own) is a normal end, INFO;
+        a disarm on command NOTICE; a touchdown in another leg WARNING; a diverged flight or a
+        controller fault ERROR; a crash or a lost simulator CRITICAL."""
+        if self is Outcome.COMPLETED or (self is Outcome.LANDED_EARLY and kind == "land"):
+            return mav.MAV_SEVERITY_INFO
+        if self is Outcome.DISARMED:
+            return mav.MAV_SEVERITY_NOTICE
+        if self is Outcome.LANDED_EARLY:
+            return mav.MAV_SEVERITY_WARNING
+        if self in (Outcome.CRASHED, Outcome.SIM_LOST):
+            return mav.MAV_SEVERITY_CRITICAL
+        return mav.MAV_SEVERITY_ERROR
 
 
 @dataclass(frozen=True)

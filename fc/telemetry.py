@@ -15,6 +15,8 @@ from pymavlink.dialects.v20 import common as mav
 
 from quadlib import frames, modes
 
+STATUSTEXT_CHARS = 50   # STATUSTEXT.text: a longer text goes in chunks of this many bytes
+
 VERSION = (0 << 24) | (1 << 16) | (0 << 8) | 0xFF   # 0.1.0 release
 
 DEFAULT_RATES_HZ = {
@@ -220,3 +222,25 @@ class Telemetry:
                 | mav.MAV_PROTOCOL_CAPABILITY_MISSION_FLOAT)
         return self.mav.autopilot_version_encode(caps, VERSION, 0, 0, 0, [0] * 8, [0] * 8, [0] * 8, 0, 0,
                                                  1000 + self.instance)
+
+
+class TextChunks:
+    """STATUSTEXT chunking (MAVLink: a text of more than 50 bytes goes in chunks that share an
+    ``id`` and count up ``chunk_seq``; the last one is shorter than 50 bytes, an empty one if
+    need be). Each chunked text gets the next id of this FC run, 1..65535 and round again,
+    never 0 (0 means "not chunked"), so two texts sent back to back are never glued together."""
+
+    def __init__(self):
+        self.last_id = 0
+
+    def split(self, message: str) -> list[tuple[bytes, int, int]]:
+        """[(text bytes, id, chunk_seq)] of the STATUSTEXTs carrying ``message``."""
+        raw = message.encode()
+        if len(raw) <= STATUSTEXT_CHARS:
+            return [(raw, 0, 0)]
+        self.last_id = self.last_id % 65535 + 1
+        out = [(raw[i:i + STATUSTEXT_CHARS], self.last_id, i // STATUSTEXT_CHARS)
+               for i in range(0, len(raw), STATUSTEXT_CHARS)]
+        if len(raw) % STATUSTEXT_CHARS == 0:
+            out.append((b"", self.last_id, len(raw) // STATUSTEXT_CHARS))
+        return out
