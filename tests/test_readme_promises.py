@@ -12,6 +12,37 @@ import pytest
 from tests.paths import README, ROOT
 
 PROMISES = {
+    # parameters, health, GPS and STATUSTEXT as PX4 serves them (issue 15)
+    "The INT32 ones (CTRL_TYPE, FS_GCS_ACTION) travel bytewise as on PX4": [
+        "tests/fc/test_param_store.py::test_int32_parameters_travel_bytewise_as_px4_sends_them",
+        "tests/fc/test_third_party_params.py::test_mavsdk_reads_and_sets_int32_parameters_and_reads_floats",
+        "tests/fc/test_third_party_params.py::test_mavproxy_shows_ctrl_type_2_and_its_param_set_takes_effect"],
+    "a PARAM_SET whose param_type is not the\n  parameter's is refused": [
+        "tests/fc/test_param_store.py::test_a_param_set_of_the_wrong_type_is_refused_with_the_old_value"],
+    "MAVProxy holds every parameter about 2 s after it comes up": [
+        "tests/fc/test_third_party_params.py::test_mavproxy_has_every_parameter_within_3_s_of_coming_up"],
+    "the pre-arm check healthy exactly when arming would be accepted": [
+        "tests/fc/test_health_and_gps.py::test_the_prearm_bit_is_healthy_exactly_when_arming_would_be_accepted",
+        "tests/fc/test_health_and_gps.py::test_prearm_is_unhealthy_on_a_crashed_vehicle_whose_sensors_are_healthy",
+        "tests/fc/test_third_party_health.py::test_mavsdk_health_and_gps_info_match_what_the_fc_would_do"],
+    "absolute pressure, GPS, motor outputs and AHRS present and enabled, healthy while the": [
+        "tests/fc/test_health_and_gps.py::test_sys_status_reports_the_simulated_sensors_present_enabled_and_healthy_and_no_geofence"],
+    "no geofence present or\n  enabled, its health bit set": [
+        "tests/fc/test_health_and_gps.py::test_sys_status_reports_the_simulated_sensors_present_enabled_and_healthy_and_no_geofence",
+        "tests/fc/test_third_party_health.py::test_mavproxy_sees_no_fence_and_a_gps_fix"],
+    "GPS_RAW_INT (2 Hz): a 3D fix, 10 satellites": [
+        "tests/fc/test_health_and_gps.py::test_gps_raw_int_has_a_3d_fix_and_global_position_ints_position_from_the_same_state",
+        "tests/fc/test_health_and_gps.py::test_gps_raw_int_course_is_unknown_at_rest_and_due_south_is_18000",
+        "tests/fc/test_health_and_gps.py::test_gps_raw_int_streams_at_2_hz_and_answers_request_message_and_set_message_interval",
+        "tests/fc/test_third_party_health.py::test_mavsdk_health_and_gps_info_match_what_the_fc_would_do"],
+    "chunks whose id is the FC run's next one": [
+        "tests/fc/test_statustext.py::test_texts_of_one_length_get_ids_of_their_own_and_a_short_text_id_0",
+        "tests/fc/test_statustext.py::test_ids_wrap_past_65535_to_1_never_0",
+        "tests/fc/test_statustext.py::test_two_57_byte_texts_back_to_back_get_different_ids_and_reassemble_apart"],
+    "A flight's end is INFO\n  when it landed where a landing was flown": [
+        "tests/fc/test_statustext.py::test_a_commanded_land_after_a_takeoff_ends_at_info_severity",
+        "tests/fc/test_statustext.py::test_a_completed_mission_is_info_and_a_disarm_on_command_notice",
+        "tests/fc/test_statustext.py::test_a_takeoff_then_land_on_a_real_pair_ends_with_an_info_statustext"],
     # the tracking indices, the executor, PSO, the outer loop: independent oracles
     "Indices (eq 45–48) are the\n  trapezoidal integrals": [
         "tests/quadlib/test_indices.py::test_a_constant_error_gives_the_closed_forms_exactly",
