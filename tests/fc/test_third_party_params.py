@@ -2,14 +2,17 @@
 its prompt) read and write parameters THEN they get PX4's encoding — an INT32 parameter such as
 CTRL_TYPE carried bytewise (MAV_PROTOCOL_CAPABILITY_PARAM_ENCODE_BYTEWISE), a REAL32 as its
 float — so CTRL_TYPE reads 2, a write of 0 or 1 takes effect and reads back, as checked with raw
-pymavlink decoding the bytes with struct; and MAVProxy has every parameter within 3 s of coming up."""
+pymavlink decoding the bytes with struct; an out-of-range write is refused (the old value echoed,
+a STATUSTEXT saying why) and each client reports the failure; and MAVProxy has every parameter
+within 3 s of coming up."""
 from __future__ import annotations
 
 import re
 import struct
 
 from mavsdk import ComponentType, Configuration, Mavsdk
-from mavsdk.plugins.param import Param
+import pytest
+from mavsdk.plugins.param import Param, ParamError, ParamResult
 from pymavlink.dialects.v20 import common as mav
 
 from tests import mavproxy
@@ -51,6 +54,14 @@ def test_mavsdk_reads_and_sets_int32_parameters_and_reads_floats(tmp_path, insta
             assert param.get_param_float("MIS_CRUISE_SPD") == 0.75
             param.set_param_int("CTRL_TYPE", 2)
             assert param.get_param_int("CTRL_TYPE") == 2
+            # refused: out of range by the FC (its echo keeps 2: MAVSDK retries, then gives up);
+            # of the other type by MAVSDK itself, which knows each parameter's type from the FC
+            with pytest.raises(ParamError) as refused:
+                param.set_param_int("CTRL_TYPE", 7)
+            assert refused.value.result == ParamResult.TIMEOUT and param.get_param_int("CTRL_TYPE") == 2
+            with pytest.raises(ParamError) as wrong:
+                param.set_param_float("CTRL_TYPE", 1.0)
+            assert wrong.value.result == ParamResult.WRONG_TYPE
         finally:
             del param, system
             sdk.destroy()
@@ -63,11 +74,13 @@ def test_mavsdk_reads_and_sets_int32_parameters_and_reads_floats(tmp_path, insta
 def test_mavproxy_shows_ctrl_type_2_and_its_param_set_takes_effect(tmp_path, instance):
     with pair(instance, tmp_path, connect=False):
         out = mavproxy.session(14550 + 10 * instance, [(8.0, "param show CTRL_TYPE"), (0.5, "param set CTRL_TYPE 1"),
-                                                       (2.0, "param show CTRL_TYPE"), (1.0, "")], tmp_path,
+                                                       (2.0, "param show CTRL_TYPE"), (0.5, "param set CTRL_TYPE 7"),
+                                                       (5.0, "param show CTRL_TYPE"), (1.0, "")], tmp_path,
                                modules=mavproxy.MODULES + ",param")
         assert read_raw(instance, "CTRL_TYPE")[:2] == (1, mav.MAV_PARAM_TYPE_INT32)
     shown = re.findall(r"^.*CTRL_TYPE\s+(\S+)\s*$", out, re.M)
-    assert shown == ["2", "1"], out
+    assert shown == ["2", "1", "1"], out                                   # 7 is refused: still 1
+    assert "PARAM_SET refused: CTRL_TYPE = 7 is outside [0, 2]" in out and "Failed to set CTRL_TYPE to 7" in out, out
     assert f"Received {PARAM_COUNT} parameters" in out, out
 
 
