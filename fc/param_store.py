@@ -1,7 +1,7 @@
 """The FC's parameter values, validated against quadlib.params, the controller they
 describe, and the parameter protocol that serves them (``ParamServer``). Values are kept as
-MAVLink carries them (float32, or int32 for an INT32 parameter), so what a GCS reads back
-is exactly what flies; INT32 values travel bytewise, as PX4 sends them."""
+MAVLink carries them (float32; an INT32 parameter's a whole number), so what a GCS reads
+back is exactly what flies; INT32 values travel bytewise, as PX4 sends them."""
 from __future__ import annotations
 
 from pathlib import Path
