@@ -15,6 +15,7 @@ PROMISES = {
     # parameters, health, GPS and STATUSTEXT as PX4 serves them (issue 15)
     "The INT32 ones (CTRL_TYPE, FS_GCS_ACTION) travel bytewise as on PX4": [
         "tests/fc/test_param_store.py::test_int32_parameters_travel_bytewise_as_px4_sends_them",
+        "tests/fc/test_param_store.py::test_autopilot_version_says_params_are_encoded_bytewise_not_by_c_cast",
         "tests/fc/test_third_party_params.py::test_mavsdk_reads_and_sets_int32_parameters_and_reads_floats",
         "tests/fc/test_third_party_params.py::test_mavproxy_shows_ctrl_type_2_and_its_param_set_takes_effect"],
     "a PARAM_SET whose param_type is not the\n  parameter's is refused": [

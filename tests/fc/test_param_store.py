@@ -159,3 +159,10 @@ def test_a_parameter_change_takes_effect_at_the_next_flight():
     assert p.vehicle.set_mode(SUB_MISSION) and p.vehicle.arm(p.now) == 0
     nxt = p.vehicle.flight.controller
     assert nxt.name == "pid" and nxt.gains.outer_loop.kp == 3.0
+
+
+def test_autopilot_version_says_params_are_encoded_bytewise_not_by_c_cast():
+    p = Parts()
+    caps = p.tele.builders[mav.MAVLINK_MSG_ID_AUTOPILOT_VERSION]().capabilities
+    assert caps & mav.MAV_PROTOCOL_CAPABILITY_PARAM_ENCODE_BYTEWISE
+    assert not caps & mav.MAV_PROTOCOL_CAPABILITY_PARAM_ENCODE_C_CAST

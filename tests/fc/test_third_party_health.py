@@ -24,32 +24,36 @@ def test_mavsdk_health_and_gps_info_match_what_the_fc_would_do(tmp_path, instanc
         assert system is not None
         telemetry, action, mission = Telemetry(system), Action(system), MissionRaw(system)
         try:
-            assert wait_until(lambda: telemetry.health().is_global_position_ok, 10), telemetry.health()
-            assert wait_until(lambda: telemetry.health().is_home_position_ok, 10), telemetry.health()
-            assert wait_until(lambda: telemetry.gps_info().num_satellites > 0, 10)
-            gps = telemetry.gps_info()
-            assert gps.num_satellites == 10 and gps.fix_type == FixType.FIX_3D
-            health = telemetry.health()
-            assert not health.is_armable, health                      # no mission yet: the FC refuses
-            try:
-                action.arm()
-                refused = False
-            except ActionError:
-                refused = True
-            assert refused
-            items = [MissionItem(seq=i, frame=it.frame, command=it.command, current=int(i == 0), autocontinue=1,
-                                 param1=it.param1, param2=it.param2, param3=it.param3, param4=it.param4,
-                                 x=it.wire_int()[0], y=it.wire_int()[1], z=it.z, mission_type=0)
-                     for i, it in enumerate(hop_items())]
-            assert mission.upload_mission(items) == MissionRawResult.SUCCESS
-            assert wait_until(lambda: telemetry.health().is_armable, 5), telemetry.health()
-            action.arm()                                              # raises if the FC refuses
-            assert wait_until(telemetry.armed, 3)
-            action.disarm()
-            assert wait_until(lambda: not telemetry.armed(), 3)
+            watch(telemetry, action, mission)
         finally:   # plugins and system must go before the Mavsdk instance, or it aborts
             del telemetry, action, mission, system
             sdk.destroy()
+
+
+def watch(telemetry, action, mission):
+    assert wait_until(lambda: telemetry.health().is_global_position_ok, 10), telemetry.health()
+    assert wait_until(lambda: telemetry.health().is_home_position_ok, 10), telemetry.health()
+    assert wait_until(lambda: telemetry.gps_info().num_satellites > 0, 10)
+    gps = telemetry.gps_info()
+    assert gps.num_satellites == 10 and gps.fix_type == FixType.FIX_3D
+    health = telemetry.health()
+    assert not health.is_armable, health                      # no mission yet: the FC refuses
+    try:
+        action.arm()
+        refused = False
+    except ActionError:
+        refused = True
+    assert refused
+    items = [MissionItem(seq=i, frame=it.frame, command=it.command, current=int(i == 0), autocontinue=1,
+                         param1=it.param1, param2=it.param2, param3=it.param3, param4=it.param4,
+                         x=it.wire_int()[0], y=it.wire_int()[1], z=it.z, mission_type=0)
+             for i, it in enumerate(hop_items())]
+    assert mission.upload_mission(items) == MissionRawResult.SUCCESS
+    assert wait_until(lambda: telemetry.health().is_armable, 5), telemetry.health()
+    action.arm()                                              # raises if the FC refuses
+    assert wait_until(telemetry.armed, 3)
+    action.disarm()
+    assert wait_until(lambda: not telemetry.armed(), 3)
 
 
 def test_mavproxy_sees_no_fence_and_a_gps_fix(tmp_path, instance):

@@ -10,8 +10,8 @@ from __future__ import annotations
 import re
 import struct
 
-from mavsdk import ComponentType, Configuration, Mavsdk
 import pytest
+from mavsdk import ComponentType, Configuration, Mavsdk
 from mavsdk.plugins.param import Param, ParamError, ParamResult
 from pymavlink.dialects.v20 import common as mav
 
@@ -78,7 +78,7 @@ def test_mavproxy_shows_ctrl_type_2_and_its_param_set_takes_effect(tmp_path, ins
                                                        (5.0, "param show CTRL_TYPE"), (1.0, "")], tmp_path,
                                modules=mavproxy.MODULES + ",param")
         assert read_raw(instance, "CTRL_TYPE")[:2] == (1, mav.MAV_PARAM_TYPE_INT32)
-    shown = re.findall(r"^.*CTRL_TYPE\s+(\S+)\s*$", out, re.M)
+    shown = re.findall(r"^.*CTRL_TYPE\s+(\S+)\s*$", out, re.MULTILINE)
     assert shown == ["2", "1", "1"], out                                   # 7 is refused: still 1
     assert "PARAM_SET refused: CTRL_TYPE = 7 is outside [0, 2]" in out and "Failed to set CTRL_TYPE to 7" in out, out
     assert f"Received {PARAM_COUNT} parameters" in out, out
