@@ -35,6 +35,7 @@ PROMISES = {
         "tests/fc/test_health_and_gps.py::test_gps_raw_int_has_a_3d_fix_and_global_position_ints_position_from_the_same_state",
         "tests/fc/test_health_and_gps.py::test_gps_raw_int_course_is_unknown_at_rest_and_due_south_is_18000",
         "tests/fc/test_health_and_gps.py::test_gps_raw_int_streams_at_2_hz_and_answers_request_message_and_set_message_interval",
+        "tests/fc/test_telemetry_values.py::test_gps_raw_int_is_the_logged_position_with_its_ground_speed_and_course",
         "tests/fc/test_third_party_health.py::test_mavsdk_health_and_gps_info_match_what_the_fc_would_do"],
     "chunks whose id is the FC run's next one": [
         "tests/fc/test_statustext.py::test_texts_of_one_length_get_ids_of_their_own_and_a_short_text_id_0",

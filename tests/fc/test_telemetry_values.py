@@ -4,7 +4,8 @@ paced at 5x real time, telemetry raised to 100 Hz) WHEN a raw-pymavlink ground s
 telemetry are the flight's own, converted as MAVLink defines them: ATTITUDE is the logged
 attitude turned from the paper's ENU/FLU into NED/FRD (by sign rules and by scipy's
 rotations), LOCAL_POSITION_NED the logged state in NED, GLOBAL_POSITION_INT the home plus
-the local position on the flat-earth tangent plane (computed here), POSITION_TARGET_LOCAL_NED
+the local position on the flat-earth tangent plane (computed here), GPS_RAW_INT the same
+position with the ground speed and course over ground of the logged velocity, POSITION_TARGET_LOCAL_NED
 the logged reference in NED and the mission item itself while it is held,
 MISSION_ITEM_REACHED one per item as the reference gets there, and HOME_POSITION the --home
 given (without --home, the documented default: tests/fc/test_mission_protocol.py).
@@ -36,7 +37,7 @@ POINTS_ENU = [(3.0, 0.0, 1.0), (4.0, 1.0, 1.5), (4.5, 2.0, 1.5), (4.5, 2.0, 0.0)
 MISSION = [Item(NAV_TAKEOFF, ENU, z=1.0), Item(NAV_WAYPOINT, ENU, x=40000, y=10000, z=1.5),
            Item(NAV_WAYPOINT, ENU, x=45000, y=20000, z=1.5), Item(NAV_LAND, ENU, x=45000, y=20000)]
 FAST = (mav.MAVLINK_MSG_ID_ATTITUDE, mav.MAVLINK_MSG_ID_LOCAL_POSITION_NED, mav.MAVLINK_MSG_ID_GLOBAL_POSITION_INT,
-        mav.MAVLINK_MSG_ID_POSITION_TARGET_LOCAL_NED)
+        mav.MAVLINK_MSG_ID_POSITION_TARGET_LOCAL_NED, mav.MAVLINK_MSG_ID_GPS_RAW_INT)
 
 
 @pytest.fixture(scope="module")
@@ -157,6 +158,26 @@ def test_global_position_int_is_the_home_plus_the_local_position_on_the_tangent_
     assert_enough_in_the_air(data, rows, "GLOBAL_POSITION_INT")
     north = [data[k, COL["y_m"]] for k in rows]
     assert max(north) - min(north) > 1.0                             # the check saw latitude change
+
+
+def test_gps_raw_int_is_the_logged_position_with_its_ground_speed_and_course(flight):
+    msgs, data = flight
+    x, y, z, vx, vy = cols(data, "x_m", "y_m", "z_m", "vx_m_s", "vy_m_s")
+    lat, lon, alt, _ = global_of(x, y, z)
+    vel = np.rint(np.hypot(vx, vy) * 100)                              # cm/s over the ground
+    cog = np.rint(np.degrees(np.mod(np.arctan2(vx, vy), 2 * np.pi)) * 100) % 36000   # from North, East positive
+    rows = []
+    for m in of(msgs, "GPS_RAW_INT"):
+        assert (m.fix_type, m.satellites_visible) == (mav.GPS_FIX_TYPE_3D_FIX, 10)
+        ok = ((np.abs(lat - m.lat) <= 1) & (np.abs(lon - m.lon) <= 1) & (np.abs(alt - m.alt) <= 1)
+              & (np.abs(vel - m.vel) <= 1))
+        if m.cog != 65535:                                             # at rest the course is unknown
+            ok &= np.abs((cog - m.cog + 18000) % 36000 - 18000) <= 1
+        hits = np.flatnonzero(ok)
+        assert hits.size, f"GPS_RAW_INT {m} is no logged sample on the tangent plane"
+        rows.append(hits[0])
+    assert_enough_in_the_air(data, rows, "GPS_RAW_INT")
+    assert any(m.cog != 65535 and m.vel > 10 for m in of(msgs, "GPS_RAW_INT"))   # it saw the vehicle move
 
 
 def test_position_target_local_ned_is_the_logged_reference_in_ned(flight):
