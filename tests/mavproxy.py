@@ -28,3 +28,36 @@ def session(port: int, commands: list[tuple[float, str]], cwd, modules: str = MO
         except subprocess.TimeoutExpired:
             proc.kill()
             return proc.communicate()[0]
+
+
+def timed_lines(port: int, until: str, cwd, modules: str = MODULES, timeout_s: float = 30.0,
+                master: str | None = None) -> list[tuple[float, str]]:
+    """[(wall seconds since ``mavproxy.py`` was started, line)] of what it prints, until a line
+    containing ``until`` (included) or ``timeout_s``; then it is stopped."""
+    import selectors
+
+    t0 = time.monotonic()
+    proc = subprocess.Popen(["mavproxy.py", f"--master={master or f'udpin:127.0.0.1:{port}'}", "--nowait",
+                             f"--default-modules={modules}"], stdin=subprocess.PIPE,
+                            stdout=subprocess.PIPE, stderr=subprocess.STDOUT, text=True, cwd=cwd)
+    lines: list[tuple[float, str]] = []
+    try:
+        sel = selectors.DefaultSelector()
+        sel.register(proc.stdout, selectors.EVENT_READ)
+        while time.monotonic() - t0 < timeout_s:
+            if not sel.select(timeout=0.1):
+                continue
+            line = proc.stdout.readline()
+            if not line:
+                break
+            lines.append((time.monotonic() - t0, line.rstrip("\n")))
+            if until in line:
+                break
+    finally:
+        proc.terminate()
+        try:
+            proc.communicate(timeout=10)
+        except subprocess.TimeoutExpired:
+            proc.kill()
+            proc.communicate()
+    return lines
