@@ -3,7 +3,8 @@ mission server, the parameter server or the command table sees it.
 
 A *write* is any message that changes the vehicle, its mission, its parameters, its
 telemetry or its signing key: COMMAND_LONG and COMMAND_INT (but the three that only ask
-for a message), SET_MODE, PARAM_SET, the mission writes and SETUP_SIGNING. Reads —
+for a message), SET_MODE, SET_POSITION_TARGET_LOCAL_NED (offboard setpoints), PARAM_SET, the
+mission writes and SETUP_SIGNING. Reads —
 parameter and mission downloads, message requests, heartbeats — always pass, so
 telemetry flows to every ground station.
 
@@ -33,7 +34,7 @@ CONTROL_SILENCE_S = 5.0      # the ground station in control unheard this long: 
 TEXT_EVERY_S = 1.0           # refusals are each acknowledged, but told in a STATUSTEXT at most this often
 READ_COMMANDS = frozenset({mav.MAV_CMD_REQUEST_MESSAGE, mav.MAV_CMD_REQUEST_AUTOPILOT_CAPABILITIES,
                            mav.MAV_CMD_GET_HOME_POSITION})
-WRITES = frozenset({"COMMAND_LONG", "COMMAND_INT", "SET_MODE", "PARAM_SET", "MISSION_COUNT", "MISSION_ITEM",
+WRITES = frozenset({"COMMAND_LONG", "COMMAND_INT", "SET_MODE", "SET_POSITION_TARGET_LOCAL_NED", "PARAM_SET", "MISSION_COUNT", "MISSION_ITEM",
                     "MISSION_ITEM_INT", "MISSION_CLEAR_ALL", "MISSION_SET_CURRENT", "MISSION_WRITE_PARTIAL_LIST",
                     "SETUP_SIGNING"})
 MISSION_ACKED = frozenset({"MISSION_COUNT", "MISSION_CLEAR_ALL", "MISSION_WRITE_PARTIAL_LIST"})

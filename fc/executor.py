@@ -14,10 +14,16 @@ paper's task; item yaw fields are ignored):
 - NAV_LOITER_TIME: fly to its point as above, then hold for param1 seconds.
 - NAV_LAND: fly to its point at the current height if it has one, then descend at
   MIS_LAND_SPD (raised-cosine ramp in) and keep descending until touchdown.
+
+Outside a mission (the modes and commands of fc.state_machine): a goto (DO_REPOSITION,
+an offboard position setpoint) is a one-segment path at the speed in force, then a hold;
+RTL climbs to its height if lower (the takeoff profile), flies home level and lands; an
+offboard velocity setpoint ramps the reference velocity to it at MIS_ACCEL and integrates it.
 """
 from __future__ import annotations
 
 import bisect
+import dataclasses
 import math
 from dataclasses import dataclass, field
 from typing import Callable
@@ -213,6 +219,47 @@ def land_plan(point, speeds: Speeds) -> Plan:
 def takeoff_plan(point, altitude, speeds: Speeds) -> Plan:
     leg = _takeoff(point, altitude, speeds.takeoff_m_s, -1)
     return Plan([leg, _hold(leg.end, math.inf, -1)])
+
+
+def goto_plan(start, target, speeds: Speeds) -> Plan:
+    """From ``start`` to ``target`` (x, y, z up, m) at MIS_CRUISE_SPD (or the speed in force)
+    on one path starting and ending at rest, then hold there."""
+    leg = _path([start, target], [-1, -1], speeds.cruise_m_s, speeds.accel_m_s2)
+    legs = [dataclasses.replace(leg, kind="goto")] if leg is not None else []
+    return Plan(legs + [_hold(tuple(float(c) for c in target), math.inf, -1)])
+
+
+def rtl_plan(start, home, return_alt_m: float, speeds: Speeds) -> Plan:
+    """Return to launch from ``start``: climb to ``return_alt_m`` if lower, fly level to
+    above ``home`` (x, y, m), land there."""
+    legs, here = [], tuple(start)
+    if here[2] < return_alt_m:
+        climb = _takeoff(here, return_alt_m, speeds.takeoff_m_s, -1)
+        legs.append(dataclasses.replace(climb, kind="rtl"))
+        here = climb.end
+    above = (float(home[0]), float(home[1]), here[2])
+    leg = _path([here, above], [-1, -1], speeds.cruise_m_s, speeds.accel_m_s2)
+    if leg is not None:
+        legs.append(dataclasses.replace(leg, kind="rtl"))
+    legs.append(_land(above, speeds.land_m_s, speeds.accel_m_s2, -1))
+    return Plan(legs)
+
+
+def velocity_plan(start, vel_start, vel, accel_m_s2: float) -> Plan:
+    """An offboard velocity setpoint ``vel`` (m/s, z up) from ``start`` (m) with the reference
+    moving at ``vel_start``: the velocity ramps linearly to ``vel`` at ``accel_m_s2`` over
+    T = |Δv| / a, the position is its integral (closed form), then constant velocity."""
+    p0, v0, v1 = (tuple(float(c) for c in t) for t in (start, vel_start, vel))
+    dv = tuple(b - a for a, b in zip(v0, v1))
+    T = math.sqrt(sum(c * c for c in dv)) / accel_m_s2
+    a = tuple(c / T for c in dv) if T > 0 else ZERO
+
+    def fn(tau):
+        if tau < T:
+            return (tuple(p + u * tau + 0.5 * c * tau * tau for p, u, c in zip(p0, v0, a)),
+                    tuple(u + c * tau for u, c in zip(v0, a)), a)
+        return (tuple(p + (u + w) / 2 * T + w * (tau - T) for p, u, w in zip(p0, v0, v1)), v1, ZERO)
+    return Plan([Leg(math.inf, fn, -1, "velocity", p0)])
 
 
 def mission_plan(items: list[M.Item], home: M.Home, start, speeds: Speeds, first: int = 0) -> Plan:

@@ -29,6 +29,7 @@ class Outcome(enum.Enum):
     CONTROLLER_FAULT = "aborted: the controller reported a fault"
     SIM_LOST = "aborted: simulator link lost"
     DISARMED = "aborted: disarmed by command"
+    AUTO_DISARMED = "disarmed: never took off within COM_DISARM_PRFLT"
 
     @property
     def diverged(self) -> bool:

@@ -10,7 +10,10 @@ the process shell (``fc.autopilot``) moves the bytes and the tests
 (``tests/fc/test_state_machine.py``) drive it directly.
 
 Simulated time stands still unless a flight is active: only then is a sample answered,
-at once and exactly once (a repeated sample gets the same answer bytes again).
+at once and exactly once (a repeated sample gets the same answer bytes again). Armed on the
+ground without a flight (arming in HOLD) nothing is flown and nothing logged: a flight
+starts with a takeoff, a mission, or OFFBOARD, and COM_DISARM_PRFLT disarms a vehicle that
+was armed that long without taking off.
 """
 from __future__ import annotations
 
@@ -20,13 +23,14 @@ from dataclasses import dataclass
 from pymavlink.dialects.v20 import common as mav
 
 from fc.control import ControlModel
-from fc.executor import hold_plan, land_plan, mission_plan, takeoff_plan
+from fc.executor import (Speeds, goto_plan, hold_plan, land_plan, mission_plan, rtl_plan, takeoff_plan,
+                         velocity_plan)
 from fc.flight import Flight, Outcome
 from fc.mission_server import MissionServer
 from fc.param_store import ParamStore
-from quadlib import frames
+from quadlib import frames, modes
 from quadlib import mission as M
-from quadlib.modes import SUB_LAND, SUB_LOITER, SUB_MISSION, SUB_NAMES, SUB_TAKEOFF
+from quadlib.modes import SUB_LAND, SUB_LOITER, SUB_MISSION, SUB_NAMES, SUB_RTL, SUB_TAKEOFF
 from quadlib.simlink import VehicleSample
 
 ACCEPTED, DENIED, FAILED = mav.MAV_RESULT_ACCEPTED, mav.MAV_RESULT_DENIED, mav.MAV_RESULT_FAILED
@@ -34,6 +38,8 @@ TEMPORARILY_REJECTED = mav.MAV_RESULT_TEMPORARILY_REJECTED
 HEARTBEAT, EXTENDED_SYS_STATE = mav.MAVLINK_MSG_ID_HEARTBEAT, mav.MAVLINK_MSG_ID_EXTENDED_SYS_STATE
 MISSION_CURRENT = mav.MAVLINK_MSG_ID_MISSION_CURRENT
 RESET_TIMEOUT_S = 2.0   # the simulator's COMMAND_ACK and its t = 0 state must come within this
+OFFBOARD_LOSS_S = 0.5   # offboard setpoints: one within this to enter OFFBOARD (PX4: > 2 Hz), none this long → hold
+HOME_ENU = (0.0, 0.0)   # home is the local frame's origin: RTL flies there
 
 
 @dataclass
@@ -76,8 +82,30 @@ class VehicleStateMachine:
         self.answered_us = -1                # the stamp of the last sample answered
         self.answer: bytes | None = None     # and the answer, sent again if that sample repeats
         self.pending_reset: PendingReset | None = None
+        self.armed_s = -math.inf             # when it was armed (COM_DISARM_PRFLT)
+        self.speed_m_s: float | None = None  # DO_CHANGE_SPEED's speed for the rest of this flight, None: MIS_CRUISE_SPD
+        self.goto_target: tuple | None = None  # the point a goto (DO_REPOSITION) is flying to, for DO_CHANGE_SPEED
+        self.offboard = False                # in OFFBOARD (main mode 6) rather than AUTO.sub_mode
+        self.setpoint: tuple | None = None   # the last offboard setpoint: (pos, vel), each (x, y, z up) or None
+        self.setpoint_s = -math.inf          # when it came
+        self.flown_setpoint: tuple | None = None   # the setpoint the flight's plan was made from
 
     # -- what it knows -------------------------------------------------------------
+    @property
+    def custom_mode(self) -> int:
+        """PX4's custom_mode word of the mode now (the HEARTBEAT's)."""
+        return modes.OFFBOARD if self.offboard else modes.auto(self.sub_mode)
+
+    def speeds(self) -> Speeds:
+        """The parameters' speeds, the cruise one replaced by DO_CHANGE_SPEED's if one came."""
+        speeds = self.params.speeds()
+        if self.speed_m_s is None:
+            return speeds
+        return Speeds(speeds.takeoff_m_s, self.speed_m_s, speeds.land_m_s, speeds.accel_m_s2)
+
+    def in_air(self) -> bool:
+        return self.flight is not None and self.sample is not None and not self.sample.landed
+
     def sim_heard_within(self, now: float, seconds: float) -> bool:
         return self.sample is not None and now - self.last_sim_s < seconds
 
@@ -91,8 +119,12 @@ class VehicleStateMachine:
             return "the vehicle is not on the ground"
         if self.pending_reset is not None:
             return "a reset is in progress"
-        if not force:
+        if force:
+            return None
+        if self.sub_mode == SUB_MISSION and not self.offboard:   # PX4 checks a mission when it starts
             return M.validate_mission(self.missions.items)
+        if self.offboard and now - self.setpoint_s > OFFBOARD_LOSS_S:
+            return "in OFFBOARD without setpoints (stream SET_POSITION_TARGET_LOCAL_NED first)"
         return None
 
     # -- events from the simulator -------------------------------------------------
@@ -127,6 +159,9 @@ class VehicleStateMachine:
         controls = f.step(s)
         self.answered_us = s.time_usec
         self.answer = self._encode(s.time_usec, controls)
+        if self.sub_mode == SUB_TAKEOFF and not f.in_mission and f.kind == "hold" and f.outcome is None:
+            self.sub_mode = SUB_LOITER         # at the takeoff's altitude: hold there, as PX4 does
+            self._publish(HEARTBEAT)
         if f.in_mission and f.seq >= 0 and f.seq != self.missions.current:
             self._progress(f.seq)
         if f.outcome is not None:
@@ -172,6 +207,20 @@ class VehicleStateMachine:
                 self._text("GCS link lost: landing", mav.MAV_SEVERITY_WARNING)
             else:
                 self._text("GCS link lost: mission continues", mav.MAV_SEVERITY_WARNING)
+        if self.offboard and now - self.setpoint_s > OFFBOARD_LOSS_S:
+            self.set_mode(SUB_LOITER)
+            self._text(f"offboard setpoints lost for {OFFBOARD_LOSS_S:g} s: holding (AUTO.LOITER)",
+                       mav.MAV_SEVERITY_WARNING)
+        prflt = values["COM_DISARM_PRFLT"]
+        if (self.armed and prflt > 0 and now - self.armed_s > prflt
+                and (self.flight is None or not self.flight.airborne)):
+            if self.flight is not None:
+                self.flight.abort(Outcome.AUTO_DISARMED)
+                self._end_flight()
+            else:
+                self.armed = False
+                self._publish(HEARTBEAT)
+            self._text(f"disarmed: armed {prflt:g} s without taking off (COM_DISARM_PRFLT)", mav.MAV_SEVERITY_INFO)
 
     # -- commands (results are MAV_RESULT) ------------------------------------------
     def arm(self, now: float, force: bool = False) -> int:
@@ -183,9 +232,13 @@ class VehicleStateMachine:
             self._text(f"arming refused: {why}", mav.MAV_SEVERITY_CRITICAL)
             return DENIED
         self.armed = True
+        self.armed_s = now
+        self.speed_m_s = None
         self._text("armed", mav.MAV_SEVERITY_INFO)
         self._publish(HEARTBEAT)
-        if self.sub_mode == SUB_MISSION:
+        if self.offboard and self.setpoint is not None:
+            self._start_flight(self._offboard_plan(self._position()), in_mission=False, what="offboard")
+        elif self.sub_mode == SUB_MISSION:
             self._start_mission(self.missions.current)
         return ACCEPTED
 
@@ -198,7 +251,9 @@ class VehicleStateMachine:
                 return DENIED
             self.flight.abort(Outcome.DISARMED)
             self._end_flight()
-        self.armed = False
+        if self.armed:
+            self.armed = False
+            self._publish(HEARTBEAT)
         return ACCEPTED
 
     def start_mission(self, first: int = 0) -> int:
@@ -215,44 +270,125 @@ class VehicleStateMachine:
         if not 0 <= first < len(items):
             first = 0
         self.missions.current = first
+        self.offboard = False
         if self.flight is None:
             self._start_mission(first)
         else:
             self.sub_mode = SUB_MISSION
             here = self.flight.last_ref.pos_m
-            self.flight.set_plan(mission_plan(items, self.home, here, self.params.speeds(), first),
+            self.flight.set_plan(mission_plan(items, self.home, here, self.speeds(), first),
                                  self.answered_us, in_mission=True)
         return ACCEPTED
 
     def takeoff(self, altitude_m: float) -> int:
-        """MAV_CMD_NAV_TAKEOFF: climb straight up to ``altitude_m`` above the ground and hold."""
+        """MAV_CMD_NAV_TAKEOFF: climb straight up to ``altitude_m`` above the ground, then hold
+        there in AUTO.LOITER."""
         if not self.armed or self.flight is not None:
+            self._text("takeoff refused: " + ("arm first" if not self.armed else "already flying"),
+                       mav.MAV_SEVERITY_WARNING)
             return TEMPORARILY_REJECTED
-        self.sub_mode = SUB_TAKEOFF
-        self._start_flight(takeoff_plan(self._position(), altitude_m, self.params.speeds()), in_mission=False)
+        self.sub_mode, self.offboard = SUB_TAKEOFF, False
+        self._start_flight(takeoff_plan(self._position(), altitude_m, self.speeds()), in_mission=False)
         return ACCEPTED
 
     def set_mode(self, sub: int) -> bool:
-        """Switch to AUTO.``sub``; False for a mode not flown here, or MISSION that cannot start.
-        In flight, HOLD holds and LAND lands from the current reference."""
+        """Switch to AUTO.``sub``; False (with a STATUSTEXT) for a mode not flown here, MISSION
+        that cannot start, or RTL on the ground. In flight, HOLD holds, LAND lands and RTL
+        returns from the current reference."""
         if sub not in SUB_NAMES:
             return False
+        if sub == SUB_RTL and not self.in_air():
+            self._text("RTL refused: the vehicle is not flying", mav.MAV_SEVERITY_WARNING)
+            return False
         if sub == SUB_MISSION:
-            self.sub_mode = SUB_MISSION
             if self.armed:
                 return self.start_mission(0) == ACCEPTED
+            self.sub_mode, self.offboard = SUB_MISSION, False
             return True
+        self.offboard = False
         if sub == SUB_TAKEOFF:
             self.sub_mode = SUB_TAKEOFF
             return True
         self.sub_mode = sub
         if self.flight is not None:
             here = self.flight.last_ref.pos_m if self.flight.last_ref else self._position()
-            plan = hold_plan(here) if sub == SUB_LOITER else land_plan(here, self.params.speeds())
-            self.flight.set_plan(plan, self.answered_us, in_mission=False)
-            self.missions.locked = False
+            if sub == SUB_LOITER:
+                plan = hold_plan(here)
+            elif sub == SUB_RTL:
+                plan = rtl_plan(here, HOME_ENU, self.params.values["RTL_RETURN_ALT"], self.speeds())
+            else:
+                plan = land_plan(here, self.speeds())
+            self._fly(plan)
         self._publish(HEARTBEAT)
         return True
+
+    def goto(self, target) -> int:
+        """MAV_CMD_DO_REPOSITION: fly to ``target`` (x, y, z up, m) and hold there (AUTO.LOITER)."""
+        if not self.in_air():
+            self._text("goto refused: the vehicle is not flying (take off first)", mav.MAV_SEVERITY_WARNING)
+            return DENIED
+        self.sub_mode, self.offboard = SUB_LOITER, False
+        self.goto_target = tuple(target)
+        self._fly(goto_plan(self.flight.last_ref.pos_m, self.goto_target, self.speeds()), keep_target=True)
+        self._publish(HEARTBEAT)
+        return ACCEPTED
+
+    def change_speed(self, speed_m_s: float | None) -> int:
+        """MAV_CMD_DO_CHANGE_SPEED: the path speed for the rest of this flight (None: back to
+        MIS_CRUISE_SPD); a mission or a goto under way is flown on from here at it."""
+        self.speed_m_s = speed_m_s
+        f = self.flight
+        if f is not None and f.last_ref is not None:
+            here = f.last_ref.pos_m
+            if f.in_mission:
+                f.set_plan(mission_plan(self.missions.items, self.home, here, self.speeds(), max(f.seq, 0)),
+                           self.answered_us)
+            elif self.goto_target is not None and f.kind == "goto":
+                self._fly(goto_plan(here, self.goto_target, self.speeds()), keep_target=True)
+            elif f.kind == "rtl":
+                self._fly(rtl_plan(here, HOME_ENU, self.params.values["RTL_RETURN_ALT"], self.speeds()))
+        self._text(f"speed {self.speeds().cruise_m_s:g} m/s", mav.MAV_SEVERITY_INFO)
+        return ACCEPTED
+
+    # -- offboard ------------------------------------------------------------------
+    def on_setpoint(self, now: float, pos, vel) -> None:
+        """SET_POSITION_TARGET_LOCAL_NED, checked: a position and/or a velocity (x, y, z up; None
+        where ignored). In OFFBOARD and in flight, a new one replans the reference at once."""
+        self.setpoint, self.setpoint_s = (pos, vel), now
+        if self.offboard and self.flight is not None and self.setpoint != self.flown_setpoint:
+            self._fly(self._offboard_plan(self.flight.last_ref.pos_m, self.flight.last_ref.vel_m_s))
+
+    def set_offboard(self, now: float) -> bool:
+        """Enter OFFBOARD (PX4 main mode 6): only while setpoints stream. Armed on the ground, the
+        flight starts at once; disarmed, it starts when armed."""
+        if now - self.setpoint_s > OFFBOARD_LOSS_S:
+            self._text(f"OFFBOARD refused: no setpoint in the last {OFFBOARD_LOSS_S:g} s "
+                       f"(stream SET_POSITION_TARGET_LOCAL_NED above 2 Hz first)", mav.MAV_SEVERITY_WARNING)
+            return False
+        if self.offboard:
+            return True
+        self.offboard = True
+        self.goto_target = None
+        if self.flight is not None:
+            self._fly(self._offboard_plan(self.flight.last_ref.pos_m, self.flight.last_ref.vel_m_s))
+        elif self.armed:
+            self._start_flight(self._offboard_plan(self._position()), in_mission=False, what="offboard")
+        self._publish(HEARTBEAT)
+        return True
+
+    def _offboard_plan(self, here, vel_here=(0.0, 0.0, 0.0)):
+        self.flown_setpoint = self.setpoint
+        pos, vel = self.setpoint
+        if pos is not None:
+            return goto_plan(here, pos, self.speeds())
+        return velocity_plan(here, vel_here, vel, self.params.values["MIS_ACCEL"])
+
+    def _fly(self, plan, keep_target: bool = False) -> None:
+        """Fly ``plan`` from now on in this flight, out of any mission."""
+        if not keep_target:
+            self.goto_target = None
+        self.flight.set_plan(plan, self.answered_us, in_mission=False)
+        self.missions.locked = False
 
     def request_reset(self, now: float, src) -> int | None:
         """Reset the simulated vehicle (disarmed only); None: acknowledged once it is done."""
@@ -267,11 +403,11 @@ class VehicleStateMachine:
         return frames.pos_ned_to_enu(*self.sample.pos_ned_m)
 
     def _start_mission(self, first: int) -> None:
-        plan = mission_plan(self.missions.items, self.home, self._position(), self.params.speeds(), first)
+        plan = mission_plan(self.missions.items, self.home, self._position(), self.speeds(), first)
         self.sub_mode = SUB_MISSION
         self._start_flight(plan, in_mission=True)
 
-    def _start_flight(self, plan, in_mission: bool) -> None:
+    def _start_flight(self, plan, in_mission: bool, what: str | None = None) -> None:
         controller = self.params.make_controller(self.model, self.control_period_s)
         self.flight = Flight(controller, plan, self.params.limits(), self.sample.time_usec, in_mission)
         self.missions.locked = in_mission
@@ -279,7 +415,8 @@ class VehicleStateMachine:
         self.answered_us = -1
         self.answer = None
         self._text(f"flight {self.flights_flown + 1} started: {controller.name}, "
-                   f"{'mission' if in_mission else SUB_NAMES[self.sub_mode].lower()}", mav.MAV_SEVERITY_INFO)
+                   f"{what or ('mission' if in_mission else SUB_NAMES[self.sub_mode].lower())}",
+                   mav.MAV_SEVERITY_INFO)
         self._step(self.sample)  # the state we hold: the frozen clock starts again at once
 
     def _end_flight(self) -> None:
@@ -287,7 +424,8 @@ class VehicleStateMachine:
         self.flight = None
         self.flights_flown += 1
         self.armed = False
-        self.sub_mode = SUB_LOITER
+        self.sub_mode, self.offboard = SUB_LOITER, False
+        self.speed_m_s = self.goto_target = None
         self.missions.locked = False
         self._flight_ended(f, self.flights_flown)
         self._publish(HEARTBEAT)

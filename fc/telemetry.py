@@ -13,7 +13,7 @@ import time
 
 from pymavlink.dialects.v20 import common as mav
 
-from quadlib import frames, modes
+from quadlib import frames
 
 VERSION = (0 << 24) | (1 << 16) | (0 << 8) | 0xFF   # 0.1.0 release
 
@@ -114,7 +114,7 @@ class Telemetry:
         if v.sample is not None and v.sample.crashed:
             state = mav.MAV_STATE_EMERGENCY
         return self.mav.heartbeat_encode(mav.MAV_TYPE_QUADROTOR, mav.MAV_AUTOPILOT_PX4, base,
-                                         modes.auto(v.sub_mode), state)
+                                         v.custom_mode, state)
 
     def _sys_status(self):
         sensors = mav.MAV_SYS_STATUS_SENSOR_3D_GYRO | mav.MAV_SYS_STATUS_SENSOR_3D_ACCEL | mav.MAV_SYS_STATUS_SENSOR_GPS

@@ -77,7 +77,12 @@ def _table() -> list[ParamSpec]:
           ParamSpec("FS_GCS_TIMEOUT", 5.0, 0.5, 600.0, "s", "GCS silence that counts as link lost"),
           ParamSpec("FS_TILT_MAX", 1.2, 0.1, 3.2, "rad", "tilt that aborts the flight as diverged"),
           ParamSpec("FS_POS_ERR_MAX", 5.0, 0.1, 1000.0, "m", "position error that aborts as diverged"),
-          ParamSpec("FS_TIME_MAX", 300.0, 1.0, 36000.0, "s", "simulated flight time that aborts as diverged")]
+          ParamSpec("FS_TIME_MAX", 300.0, 1.0, 36000.0, "s", "simulated flight time that aborts as diverged"),
+          ParamSpec("MIS_TAKEOFF_ALT", 2.5, 0.2, 100.0, "m", "takeoff height above home when NAV_TAKEOFF gives none"),
+          ParamSpec("RTL_RETURN_ALT", 5.0, 0.5, 100.0, "m",
+                    "RTL: height above home it climbs to, if lower, before flying home (PX4: 60 m)"),
+          ParamSpec("COM_DISARM_PRFLT", 10.0, -1.0, 3600.0, "s",
+                    "armed on the ground without taking off this long: disarm (0 or less: never)")]
     return t
 
 

@@ -46,7 +46,7 @@ LISTED = [
     (mav.MAV_CMD_DO_SET_MISSION_CURRENT, (0,)), (mav.MAV_CMD_SET_MESSAGE_INTERVAL, (mav.MAVLINK_MSG_ID_ATTITUDE, 0)),
     (mav.MAV_CMD_REQUEST_MESSAGE, (mav.MAVLINK_MSG_ID_AUTOPILOT_VERSION,)),
 ]
-NOT_SERVED = [mav.MAV_CMD_DO_SET_SERVO, mav.MAV_CMD_NAV_RETURN_TO_LAUNCH, mav.MAV_CMD_DO_SET_HOME, 64999]
+NOT_SERVED = [mav.MAV_CMD_DO_SET_SERVO, mav.MAV_CMD_DO_SET_HOME, 64999]
 
 
 @pytest.mark.parametrize("cmd,params", LISTED, ids=[str(c) for c, _ in LISTED])
@@ -66,12 +66,15 @@ def test_every_listed_command_gets_one_command_ack_to_its_sender(p, cmd, params,
 @pytest.mark.parametrize("cmd", NOT_SERVED)
 def test_a_command_not_served_is_acknowledged_unsupported(p, cmd):
     assert p.command(cmd) == UNSUPPORTED
+    assert p.texts_with(f"command {cmd} (") and p.texts_with("is not supported here")
 
 
-def test_arm_checks_the_mission_and_21196_forces_it():
+def test_arm_in_mission_mode_checks_the_mission_and_21196_forces_it():
     p = Parts([])                                        # no mission
     p.ready()
+    assert p.command(mav.MAV_CMD_DO_SET_MODE, CUSTOM, 4, SUB_MISSION) == ACCEPTED
     assert p.command(ARM, 1) == DENIED and not p.vehicle.armed
+    assert p.texts_with("arming refused: no mission")
     assert p.command(ARM, 1, FORCE) == ACCEPTED and p.vehicle.armed
     assert p.heartbeat().base_mode & mav.MAV_MODE_FLAG_SAFETY_ARMED
     assert p.command(ARM, 0) == ACCEPTED and not p.vehicle.armed

@@ -15,7 +15,7 @@ from pymavlink.dialects.v20 import common as mav
 
 from fc.flight import Outcome
 from quadlib import mission as M
-from quadlib.modes import SUB_LAND, SUB_LOITER, SUB_MISSION, SUB_NAMES, SUB_TAKEOFF
+from quadlib.modes import SUB_LAND, SUB_LOITER, SUB_MISSION, SUB_NAMES, SUB_RTL, SUB_TAKEOFF
 from tests.fc.fc_parts import HOME, HOP, PERIOD_US, START_ENU, VEHICLE, Parts, sample
 
 ACCEPTED, DENIED = mav.MAV_RESULT_ACCEPTED, mav.MAV_RESULT_DENIED
@@ -95,11 +95,19 @@ INVALID_MISSIONS = {
 
 
 @pytest.mark.parametrize("why", INVALID_MISSIONS)
-def test_arm_needs_a_mission_with_nav_takeoff_first_and_nav_land_last(why):
+def test_arming_in_mission_mode_needs_a_mission_with_nav_takeoff_first_and_nav_land_last(why):
     p = Parts(INVALID_MISSIONS[why])
     p.ready()
+    assert p.vehicle.set_mode(SUB_MISSION)
     assert p.vehicle.arm(p.now) == DENIED and not p.vehicle.armed
-    assert p.texts_with("arming refused")
+    assert p.texts_with("arming refused: " + M.validate_mission(INVALID_MISSIONS[why]))
+
+
+@pytest.mark.parametrize("why", INVALID_MISSIONS)
+def test_arming_in_hold_needs_no_mission_as_on_px4(why):
+    p = Parts(INVALID_MISSIONS[why])
+    p.ready()
+    assert p.vehicle.arm(p.now) == ACCEPTED and p.vehicle.armed and p.vehicle.flight is None
 
 
 @pytest.mark.parametrize("why", INVALID_MISSIONS)
@@ -150,7 +158,7 @@ def test_disarm_is_refused_in_the_air_unless_forced():
 
 
 # -- modes -----------------------------------------------------------------------------
-@pytest.mark.parametrize("sub", list(SUB_NAMES))
+@pytest.mark.parametrize("sub", [sub for sub in SUB_NAMES if sub != SUB_RTL])   # RTL: only in the air
 def test_each_mode_is_taken_on_the_ground(sub):
     p = Parts(HOP)
     p.ready()
@@ -160,7 +168,7 @@ def test_each_mode_is_taken_on_the_ground(sub):
     assert p.vehicle.flight is None and not p.vehicle.armed            # a mode alone flies nothing
 
 
-@pytest.mark.parametrize("sub", [0, 1, 5, 7, 8, 255])
+@pytest.mark.parametrize("sub", [0, 1, 7, 8, 255])
 def test_a_mode_not_among_the_readmes_is_refused_and_the_mode_kept(sub):
     p = Parts(HOP)
     p.ready()
