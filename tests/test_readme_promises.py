@@ -160,6 +160,63 @@ PROMISES = {
     "is refused with one line naming the file and the\n  key, exit status 2": [
         "tests/quadlib/test_bad_files.py::test_plan_corpus",
         "tests/quadlib/test_bad_files.py::test_a_binary_file_on_the_command_line_gets_one_line_and_status_2"],
+    # PX4's modes and commands (issue 15 item 7): sans-I/O and MAVSDK on a real pair
+    'then the mode becomes AUTO.LOITER': [
+        'tests/fc/test_px4_modes.py::test_takeoff_without_an_altitude_climbs_to_mis_takeoff_alt_then_holds_in_loiter',
+        'tests/fc/test_third_party_mavsdk_modes.py::test_mavsdk_sets_the_takeoff_altitude_arms_takes_off_holds_in_loiter_and_lands'],
+    'RTL climbs to RTL_RETURN_ALT above home if lower (default 5 m': [
+        'tests/fc/test_px4_modes.py::test_rtl_climbs_to_rtl_return_alt_flies_home_level_lands_and_disarms',
+        'tests/fc/test_px4_modes.py::test_rtl_above_rtl_return_alt_flies_home_at_its_height',
+        'tests/fc/test_px4_modes.py::test_rtl_on_the_ground_is_denied_with_the_reason',
+        'tests/fc/test_px4_modes.py::test_rtl_by_set_mode_in_flight_returns',
+        'tests/fc/test_third_party_mavsdk_modes.py::test_mavsdk_return_to_launch_ends_at_home_on_the_ground_disarmed'],
+    'OFFBOARD flies SET_POSITION_TARGET_LOCAL_NED setpoints (MAV_FRAME_LOCAL_NED,': [
+        'tests/fc/test_px4_modes.py::test_offboard_position_setpoints_are_flown_to_and_held',
+        'tests/fc/test_px4_modes.py::test_offboard_velocity_setpoint_ramps_at_mis_accel_and_integrates',
+        'tests/fc/test_px4_modes.py::test_a_hostile_setpoint_is_refused_with_the_reason_and_not_flown',
+        'tests/fc/test_px4_modes.py::test_set_mode_message_enters_offboard_and_arming_in_offboard_starts_the_flight',
+        'tests/fc/test_third_party_mavsdk_modes.py::test_mavsdk_offboard_flies_a_square_of_position_setpoints'],
+    'OFFBOARD is entered only with a setpoint in the last 0.5 s': [
+        'tests/fc/test_px4_modes.py::test_offboard_is_refused_without_setpoints_streaming'],
+    'with no setpoint for 0.5 s the vehicle holds in AUTO.LOITER': [
+        'tests/fc/test_px4_modes.py::test_offboard_setpoints_lost_for_half_a_second_hold_in_loiter'],
+    'Setpoints are writes, gated': [
+        'tests/fc/test_px4_modes.py::test_setpoints_are_a_write_the_authority_gates'],
+    'in MISSION mode a valid mission too': [
+        'tests/fc/test_state_machine.py::test_arming_in_mission_mode_needs_a_mission_with_nav_takeoff_first_and_nav_land_last',
+        'tests/fc/test_state_machine.py::test_arming_in_hold_needs_no_mission_as_on_px4',
+        'tests/fc/test_px4_modes.py::test_arming_without_a_mission_is_accepted_and_flies_nothing',
+        'tests/fc/test_px4_modes.py::test_mission_start_without_a_mission_is_denied_with_the_reason',
+        'tests/fc/test_autopilot_services.py::test_arm_in_mission_mode_is_refused_without_a_mission'],
+    'NAV_RETURN_TO_LAUNCH, DO_REPOSITION, DO_CHANGE_SPEED': [
+        'tests/fc/test_px4_modes.py::test_rtl_climbs_to_rtl_return_alt_flies_home_level_lands_and_disarms',
+        'tests/fc/test_px4_modes.py::test_reposition_by_command_int_flies_to_the_point_and_holds_in_loiter',
+        'tests/fc/test_px4_modes.py::test_change_speed_in_a_mission_flies_the_rest_of_it_at_that_speed'],
+    'for COM_DISARM_PRFLT seconds (default 10; 0 or less: never)': [
+        'tests/fc/test_px4_modes.py::test_armed_on_the_ground_without_taking_off_disarms_after_com_disarm_prflt',
+        'tests/fc/test_px4_modes.py::test_com_disarm_prflt_zero_or_negative_never_disarms',
+        'tests/fc/test_px4_modes.py::test_com_disarm_prflt_does_not_disarm_a_vehicle_in_the_air',
+        'tests/fc/test_px4_modes.py::test_a_flight_that_never_leaves_the_ground_ends_auto_disarmed_with_its_log'],
+    'without one (NaN) it is MIS_TAKEOFF_ALT (default 2.5 m)': [
+        'tests/fc/test_px4_modes.py::test_takeoff_without_an_altitude_climbs_to_mis_takeoff_alt_then_holds_in_loiter',
+        'tests/fc/test_third_party_mavsdk_modes.py::test_mavsdk_sets_the_takeoff_altitude_arms_takes_off_holds_in_loiter_and_lands'],
+    'DO_REPOSITION (in flight) flies to its latitude, longitude and altitude': [
+        'tests/fc/test_px4_modes.py::test_reposition_by_command_int_flies_to_the_point_and_holds_in_loiter',
+        'tests/fc/test_px4_modes.py::test_reposition_by_command_long_with_nan_latitude_and_longitude_keeps_the_horizontal_position',
+        'tests/fc/test_px4_modes.py::test_reposition_relative_frame_int32_max_and_param1_speed',
+        'tests/fc/test_px4_modes.py::test_a_hostile_reposition_is_denied_with_the_reason_and_the_vehicle_holds',
+        'tests/fc/test_px4_modes.py::test_reposition_on_the_ground_is_denied_with_the_reason',
+        'tests/fc/test_third_party_mavsdk_modes.py::test_mavsdk_goto_location_reaches_the_point_and_holds'],
+    'DO_CHANGE_SPEED (param2, m/s, in (0, 10]; −1 back to MIS_CRUISE_SPD)': [
+        'tests/fc/test_px4_modes.py::test_change_speed_in_a_mission_flies_the_rest_of_it_at_that_speed',
+        'tests/fc/test_px4_modes.py::test_change_speed_then_a_goto_flies_at_it',
+        'tests/fc/test_px4_modes.py::test_a_hostile_change_speed_is_denied_with_the_reason',
+        'tests/fc/test_px4_modes.py::test_change_speed_minus_one_goes_back_to_mis_cruise_spd'],
+    'DO_ORBIT is refused': [
+        'tests/fc/test_px4_modes.py::test_orbit_is_refused_unsupported_with_the_reason'],
+    'ones get UNSUPPORTED and a STATUSTEXT naming them': [
+        'tests/fc/test_commands.py::test_a_command_not_served_is_acknowledged_unsupported',
+        'tests/fc/test_px4_modes.py::test_a_mode_not_flown_is_denied_with_the_reason'],
 }
 
 

@@ -77,7 +77,8 @@ def test_parameter_list_is_complete_with_correct_indices(fcpair):
             got[m.param_index] = m.param_id
     assert got == {i: p.name for i, p in enumerate(PARAMS)}
     # CTRL_TYPE + 12 SMC + 8 backstepping + 13 PID + 2 outer loop + 4 mission + 6 failsafe
-    assert len(PARAMS) == 1 + 12 + 8 + 13 + 2 + 4 + 6 and all(len(n) <= 16 for n in got.values())
+    # + 3 of the modes (MIS_TAKEOFF_ALT, RTL_RETURN_ALT, COM_DISARM_PRFLT)
+    assert len(PARAMS) == 1 + 12 + 8 + 13 + 2 + 4 + 6 + 3 and all(len(n) <= 16 for n in got.values())
 
 
 def test_param_set_is_echoed_and_out_of_range_is_refused_with_the_old_value(fcpair):
@@ -94,10 +95,14 @@ def test_param_set_is_echoed_and_out_of_range_is_refused_with_the_old_value(fcpa
         fcpair.set_param("SMC_K1", load_gains("smc").K1)
 
 
-def test_arm_is_refused_without_a_mission(fcpair):
+def test_arm_in_mission_mode_is_refused_without_a_mission(fcpair):
     assert fcpair.upload([]) == M.ACCEPTED
-    assert fcpair.command(mav.MAV_CMD_COMPONENT_ARM_DISARM, 1) == mav.MAV_RESULT_DENIED
-    assert any("arming refused" in t and "no mission" in t for t in fcpair.texts)
+    assert fcpair.command(mav.MAV_CMD_DO_SET_MODE, mav.MAV_MODE_FLAG_CUSTOM_MODE_ENABLED, 4, 4) == mav.MAV_RESULT_ACCEPTED
+    try:
+        assert fcpair.command(mav.MAV_CMD_COMPONENT_ARM_DISARM, 1) == mav.MAV_RESULT_DENIED
+        assert any("arming refused" in t and "no mission" in t for t in fcpair.texts)
+    finally:   # back to HOLD for the tests after
+        fcpair.command(mav.MAV_CMD_DO_SET_MODE, mav.MAV_MODE_FLAG_CUSTOM_MODE_ENABLED, 4, 3)
 
 
 @pytest.mark.parametrize("as_int", [True, False])

@@ -74,8 +74,11 @@ def hold_target(gcs, down_m, timeout_s=60.0):
 def test_force_arm_21196_arms_without_a_mission_and_disarm_on_the_ground_is_accepted(gcs):
     gcs.send("mission_clear_all", *gcs.target, mav.MAV_MISSION_TYPE_MISSION)
     assert gcs.expect("MISSION_ACK").type == mav.MAV_MISSION_ACCEPTED
-    assert gcs.command_long(ARM, 1) == DENIED                     # pre-arm: no mission
+    # pre-arm in MISSION mode: no mission (PX4 checks a mission when it starts; in HOLD it arms)
+    assert gcs.command_long(mav.MAV_CMD_DO_SET_MODE, mav.MAV_MODE_FLAG_CUSTOM_MODE_ENABLED, 4, SUB_MISSION) == ACCEPTED
+    assert gcs.command_long(ARM, 1) == DENIED
     assert not heartbeat_now(gcs).base_mode & mav.MAV_MODE_FLAG_SAFETY_ARMED
+    assert gcs.command_long(mav.MAV_CMD_DO_SET_MODE, mav.MAV_MODE_FLAG_CUSTOM_MODE_ENABLED, 4, SUB_LOITER) == ACCEPTED
     assert gcs.command_long(ARM, 1, FORCE) == ACCEPTED
     assert heartbeat_now(gcs).base_mode & mav.MAV_MODE_FLAG_SAFETY_ARMED
     ext = gcs.request(mav.MAVLINK_MSG_ID_EXTENDED_SYS_STATE, "EXTENDED_SYS_STATE")
@@ -271,7 +274,8 @@ IN_SAFE_STATE = [
     (mav.MAV_CMD_REQUEST_MESSAGE, (mav.MAVLINK_MSG_ID_AUTOPILOT_VERSION,), {ACCEPTED}),
     (mav.MAV_CMD_PREFLIGHT_REBOOT_SHUTDOWN, (1,), {ACCEPTED}),
     (mav.MAV_CMD_DO_SET_SERVO, (1, 1500), {mav.MAV_RESULT_UNSUPPORTED}),
-    (mav.MAV_CMD_NAV_RETURN_TO_LAUNCH, (), {mav.MAV_RESULT_UNSUPPORTED}),
+    (mav.MAV_CMD_NAV_RETURN_TO_LAUNCH, (), {DENIED}),                     # on the ground: nothing to return from
+    (mav.MAV_CMD_DO_ORBIT, (5, 1, 0, math.nan, 0, 0, math.nan), {mav.MAV_RESULT_UNSUPPORTED}),   # not flown here
     (mav.MAV_CMD_DO_SET_HOME, (1,), {mav.MAV_RESULT_UNSUPPORTED}),
     (64999, (), {mav.MAV_RESULT_UNSUPPORTED}),                             # no such command
 ]

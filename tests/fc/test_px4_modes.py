@@ -16,6 +16,7 @@ from fc.flight import Outcome
 from quadlib import mission as M
 from quadlib import modes
 from tests.fc.fc_parts import HOME, PERIOD_US, Parts, command, sample, wire
+from tests.fc.test_authority import A, B, arm_cmd, arrive, gate, sender
 
 ACCEPTED, DENIED, UNSUPPORTED = mav.MAV_RESULT_ACCEPTED, mav.MAV_RESULT_DENIED, mav.MAV_RESULT_UNSUPPORTED
 TEMPORARILY_REJECTED = mav.MAV_RESULT_TEMPORARILY_REJECTED
@@ -421,3 +422,24 @@ def test_a_hostile_setpoint_is_refused_with_the_reason_and_not_flown(why):
 def test_setpoints_are_a_write_the_authority_gates():
     assert is_write(setpoint_msg(POSITION_MASK, 0, 0, -1))
     assert not is_write(command(mav.MAV_CMD_REQUEST_MESSAGE, 0))
+    auth, vehicle, rec, fc = gate()
+    a, b = sender(255), sender(200)
+    armed_by_a = arrive(fc, a, arm_cmd(a))
+    assert auth.admit(armed_by_a, A, 0.0)
+    vehicle.armed = True
+    auth.after(armed_by_a, A, 0.0, was_armed=False)
+    setpoint = a.set_position_target_local_ned_encode(0, 1, 1, mav.MAV_FRAME_LOCAL_NED, POSITION_MASK,
+                                                      0, 0, -1, 0, 0, 0, 0, 0, 0, 0, 0)
+    assert auth.admit(arrive(fc, a, setpoint), A, 0.5)               # the one in control streams
+    assert not auth.admit(arrive(fc, b, setpoint), B, 0.6)           # another one may not
+    assert "SET_POSITION_TARGET_LOCAL_NED from 200/190" in rec.texts[-1] and "in control" in rec.texts[-1]
+
+
+def test_change_speed_minus_one_goes_back_to_mis_cruise_spd():
+    p = flying(1.0, MIS_CRUISE_SPD=1.5)
+    assert p.command(SPEED, 1, 3.0) == ACCEPTED and p.vehicle.speeds().cruise_m_s == 3.0
+    assert p.command(SPEED, 1, -1) == ACCEPTED and p.vehicle.speeds().cruise_m_s == 1.5
+    t0 = p.vehicle.answered_us
+    assert p.command(REPOSITION, -1, 1, 0, NAN, NAN, NAN, HOME.alt_m + 5.0) == ACCEPTED
+    until_hold(p)
+    assert (p.vehicle.answered_us - t0) * 1e-6 == pytest.approx(ramp_time(4.0, speed_m_s=1.5), abs=0.01)
