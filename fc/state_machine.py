@@ -23,8 +23,7 @@ from dataclasses import dataclass
 from pymavlink.dialects.v20 import common as mav
 
 from fc.control import ControlModel
-from fc.executor import (Speeds, goto_plan, hold_plan, land_plan, mission_plan, rtl_plan, takeoff_plan,
-                         velocity_plan)
+from fc.executor import Speeds, goto_plan, hold_plan, land_plan, mission_plan, rtl_plan, takeoff_plan, velocity_plan
 from fc.flight import Flight, Outcome
 from fc.mission_server import MissionServer
 from fc.param_store import ParamStore

@@ -69,7 +69,7 @@ def here(p):
 
 def idle(p, seconds, step_s=0.5):
     """Armed on the ground: the simulator keeps sending its held state, the clock ticks."""
-    for _ in range(int(round(seconds / step_s))):
+    for _ in range(round(seconds / step_s)):
         p.feed(sample(0), dt_s=step_s)
         p.tick(0.0)
 
@@ -327,7 +327,7 @@ def setpoint_msg(mask, x=0.0, y=0.0, z=0.0, vx=0.0, vy=0.0, vz=0.0, frame=mav.MA
 
 def stream(p, msg, seconds, every_s=0.05):
     """Send ``msg`` every ``every_s`` of wall time while the follower flies in real time."""
-    steps = int(round(every_s * 1e6 / PERIOD_US))
+    steps = round(every_s * 1e6 / PERIOD_US)
     for _ in range(math.ceil(seconds * 1e6 / (steps * PERIOD_US))):
         p.send(msg)
         p.follow(steps, dt_s=PERIOD_US * 1e-6)

@@ -9,8 +9,9 @@ import contextlib
 import math
 import time
 
+import pytest
 from mavsdk import ComponentType, Configuration, Mavsdk
-from mavsdk.plugins.action import Action
+from mavsdk.plugins.action import Action, ActionError, ActionResult, OrbitYawBehavior
 from mavsdk.plugins.offboard import Offboard, PositionNedYaw
 from mavsdk.plugins.telemetry import FlightMode, Telemetry
 
@@ -106,6 +107,14 @@ def test_mavsdk_goto_location_reaches_the_point_and_holds(tmp_path, instance):
         assert telemetry.flight_mode() == FlightMode.HOLD
         time.sleep(1.0)
         assert holds_at(telemetry, (4.0, 6.0, -3.0), 0.5)
+        # an orbit is not flown here: MAVSDK hears COMMAND_ACK UNSUPPORTED, the vehicle holds on
+        statuses = []
+        telemetry.subscribe_status_text(lambda status, _: statuses.append(status.text))
+        with pytest.raises(ActionError) as refused:
+            action.do_orbit(3.0, 1.0, OrbitYawBehavior.HOLD_INITIAL_HEADING, lat, lon, HOME.alt_m + 3.0)
+        assert refused.value.result == ActionResult.UNSUPPORTED
+        assert wait_until(lambda: any("DO_ORBIT is not supported" in t for t in statuses), 3), statuses
+        assert holds_at(telemetry, (4.0, 6.0, -3.0), 0.5) and telemetry.flight_mode() == FlightMode.HOLD
         lands(action, telemetry)
 
 
