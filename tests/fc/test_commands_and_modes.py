@@ -2,7 +2,8 @@
 piles up little simulated time, log or FS_TIME_MAX) WHEN a raw-pymavlink ground station (tests.rawgcs, not the project's own
 client) sends the README's commands and mode changes THEN each is acknowledged and does
 what PX4 does: takeoff climbs to the commanded altitude, land descends and disarms on
-touchdown, modes show in the HEARTBEAT's PX4 custom_mode, force-arm needs no mission,
+touchdown, modes show in the HEARTBEAT's PX4 custom_mode, arming in MISSION mode needs a
+mission unless forced (in HOLD it needs none), RTL on the ground and DO_ORBIT are refused,
 disarm is refused in the air, arming in MISSION mode starts the mission (else
 MISSION_START does), reset works only disarmed, and every COMMAND_LONG / COMMAND_INT
 gets a COMMAND_ACK.
