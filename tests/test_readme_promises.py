@@ -169,7 +169,8 @@ PROMISES = {
         'tests/fc/test_px4_modes.py::test_rtl_above_rtl_return_alt_flies_home_at_its_height',
         'tests/fc/test_px4_modes.py::test_rtl_on_the_ground_is_denied_with_the_reason',
         'tests/fc/test_px4_modes.py::test_rtl_by_set_mode_in_flight_returns',
-        'tests/fc/test_third_party_mavsdk_modes.py::test_mavsdk_return_to_launch_ends_at_home_on_the_ground_disarmed'],
+        'tests/fc/test_third_party_mavsdk_modes.py::test_mavsdk_return_to_launch_ends_at_home_on_the_ground_disarmed',
+        'tests/fc/test_third_party_mavproxy_modes.py::test_mavproxy_arms_without_a_mission_takes_off_returns_home_and_is_told_why_offboard_is_refused'],
     'OFFBOARD flies SET_POSITION_TARGET_LOCAL_NED setpoints (MAV_FRAME_LOCAL_NED,': [
         'tests/fc/test_px4_modes.py::test_offboard_position_setpoints_are_flown_to_and_held',
         'tests/fc/test_px4_modes.py::test_offboard_velocity_setpoint_ramps_at_mis_accel_and_integrates',
