@@ -13,7 +13,7 @@ import time
 
 from pymavlink.dialects.v20 import common as mav
 
-from quadlib import frames, modes
+from quadlib import frames
 
 STATUSTEXT_CHARS = 50   # STATUSTEXT.text: a longer text goes in chunks of this many bytes
 
@@ -134,7 +134,7 @@ class Telemetry:
         if v.sample is not None and v.sample.crashed:
             state = mav.MAV_STATE_EMERGENCY
         return self.mav.heartbeat_encode(mav.MAV_TYPE_QUADROTOR, mav.MAV_AUTOPILOT_PX4, base,
-                                         modes.auto(v.sub_mode), state)
+                                         v.custom_mode, state)
 
     def _sys_status(self):
         now = self.clock()
