@@ -46,7 +46,8 @@ def test_sys_status_reports_the_simulated_sensors_present_enabled_and_healthy_an
 
 def test_the_prearm_bit_is_healthy_exactly_when_arming_would_be_accepted():
     seen = []
-    for items, ready in (((), True), (HOP, False), (HOP, True)):
+    # in HOLD, as on PX4, no mission is needed (it is checked when a mission starts)
+    for items, ready in (((), False), (HOP, False), ((), True), (HOP, True)):
         p = Parts(items)
         if ready:
             p.ready()
@@ -56,7 +57,7 @@ def test_the_prearm_bit_is_healthy_exactly_when_arming_would_be_accepted():
         if result == mav.MAV_RESULT_ACCEPTED:                              # the spec: healthy while armed
             assert sys_status(p).onboard_control_sensors_health & PREARM
     assert seen == [(False, mav.MAV_RESULT_DENIED), (False, mav.MAV_RESULT_DENIED),
-                    (True, mav.MAV_RESULT_ACCEPTED)]
+                    (True, mav.MAV_RESULT_ACCEPTED), (True, mav.MAV_RESULT_ACCEPTED)]
 
 
 def test_prearm_is_unhealthy_on_a_crashed_vehicle_whose_sensors_are_healthy():

@@ -23,7 +23,7 @@ README_NAMES = (["CTRL_TYPE"] + [f"SMC_{k}{i}" for k in ("K", "EPS", "SIG") for 
                 + [f"PID_{a}_{t}" for a in ("ROLL", "PITCH", "YAW", "Z") for t in "PID"]
                 + ["PID_N", "POS_KP", "POS_KD", "MIS_TAKEOFF_SPD", "MIS_CRUISE_SPD", "MIS_ACCEL", "MIS_LAND_SPD",
                    "FS_SIM_TIMEOUT", "FS_GCS_ACTION", "FS_GCS_TIMEOUT", "FS_TILT_MAX", "FS_POS_ERR_MAX",
-                   "FS_TIME_MAX"])
+                   "FS_TIME_MAX", "MIS_TAKEOFF_ALT", "RTL_RETURN_ALT", "COM_DISARM_PRFLT"])
 
 
 def gcs():
