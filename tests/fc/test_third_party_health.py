@@ -1,13 +1,13 @@
 """GIVEN a real sitl + fc pair WHEN MAVSDK (the PyPI ``mavsdk`` package, its own MAVLink stack in
 C++) watches SYS_STATUS, HOME_POSITION and GPS_RAW_INT THEN its health says what the FC does:
-not armable without a mission (the FC refuses to arm), armable once a valid mission is held and
-arming is then accepted; global and home position ok; a 3D GPS fix with 10 satellites; and
+armable in HOLD with no mission, as on PX4 (and arming is then accepted), and still with one
+(the negative case, MISSION mode without a mission, is tests/fc/test_health_and_gps.py's); global and home position ok; a 3D GPS fix with 10 satellites; and
 MAVProxy, its fence module loaded and watching the same SYS_STATUS, reports no "fence breach"
 (it says so whenever the geofence health bit is clear, present or not) and a 3D GPS fix."""
 from __future__ import annotations
 
 from mavsdk import ComponentType, Configuration, Mavsdk
-from mavsdk.plugins.action import Action, ActionError
+from mavsdk.plugins.action import Action
 from mavsdk.plugins.mission_raw import MissionItem, MissionRaw, MissionRawResult
 from mavsdk.plugins.telemetry import FixType, Telemetry
 
@@ -36,14 +36,11 @@ def watch(telemetry, action, mission):
     assert wait_until(lambda: telemetry.gps_info().num_satellites > 0, 10)
     gps = telemetry.gps_info()
     assert gps.num_satellites == 10 and gps.fix_type == FixType.FIX_3D
-    health = telemetry.health()
-    assert not health.is_armable, health                      # no mission yet: the FC refuses
-    try:
-        action.arm()
-        refused = False
-    except ActionError:
-        refused = True
-    assert refused
+    assert wait_until(lambda: telemetry.health().is_armable, 10), telemetry.health()   # HOLD, no mission
+    action.arm()                                              # raises if the FC refuses
+    assert wait_until(telemetry.armed, 3)
+    action.disarm()
+    assert wait_until(lambda: not telemetry.armed(), 3)
     items = [MissionItem(seq=i, frame=it.frame, command=it.command, current=int(i == 0), autocontinue=1,
                          param1=it.param1, param2=it.param2, param3=it.param3, param4=it.param4,
                          x=it.wire_int()[0], y=it.wire_int()[1], z=it.z, mission_type=0)
