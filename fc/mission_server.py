@@ -35,6 +35,7 @@ class MissionServer:
         self.upload: Upload | None = None
         self.locked = False    # True while a mission is being flown
         self.version = 0       # bumps on every change
+        self.completed = False  # flown to touchdown; until the mission changes, restarts or its current item is set
 
     # -- helpers -------------------------------------------------------------------
     def ack(self, peer, result: int, mission_type: int = 0) -> None:
@@ -142,12 +143,14 @@ class MissionServer:
     def _replace(self, items) -> None:
         self.items = list(items)
         self.current = 0
+        self.completed = False
         self.version += 1
 
     def set_current(self, seq: int) -> bool:
         if not 0 <= seq < max(len(self.items), 1):
             return False
         self.current = seq
+        self.completed = False
         return True
 
     def poll(self, now: float) -> None:

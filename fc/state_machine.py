@@ -134,6 +134,8 @@ class VehicleStateMachine:
                 for done in range(self.reached + 1, len(self.missions.items)):
                     self._item_reached(done)
                     self.reached = done
+                self.missions.completed = True
+                self._publish(MISSION_CURRENT)
             self._end_flight()
         else:
             self._send_sim(self.answer)
@@ -215,6 +217,7 @@ class VehicleStateMachine:
         if not 0 <= first < len(items):
             first = 0
         self.missions.current = first
+        self.missions.completed = False
         if self.flight is None:
             self._start_mission(first)
         else:
@@ -267,6 +270,7 @@ class VehicleStateMachine:
         return frames.pos_ned_to_enu(*self.sample.pos_ned_m)
 
     def _start_mission(self, first: int) -> None:
+        self.missions.completed = False
         plan = mission_plan(self.missions.items, self.home, self._position(), self.params.speeds(), first)
         self.sub_mode = SUB_MISSION
         self._start_flight(plan, in_mission=True)

@@ -163,10 +163,25 @@ class Telemetry:
         return self.mav.extended_sys_state_encode(mav.MAV_VTOL_STATE_MC, landed)
 
     def _mission_current(self):
-        flight, missions = self.vehicle.flight, self.missions
-        state = mav.MISSION_STATE_ACTIVE if (flight is not None and flight.in_mission) else (
-            mav.MISSION_STATE_NOT_STARTED if missions.items else mav.MISSION_STATE_NO_MISSION)
-        return self.mav.mission_current_encode(missions.current, len(missions.items), state, 0)
+        """As PX4 reports it: ``total`` the item count (UINT16_MAX with no mission), the state
+        ACTIVE while the mission is flown, PAUSED when a started mission's flight holds or
+        lands instead, COMPLETE from touchdown after the last item until the mission changes
+        or restarts, NOT_STARTED before, NO_MISSION without one."""
+        v, missions = self.vehicle, self.missions
+        flight = v.flight
+        if not missions.items:
+            state = mav.MISSION_STATE_NO_MISSION
+        elif missions.completed:
+            state = mav.MISSION_STATE_COMPLETE
+        elif flight is not None and flight.in_mission:
+            state = mav.MISSION_STATE_ACTIVE
+        elif flight is not None and v.reached >= 0:
+            state = mav.MISSION_STATE_PAUSED
+        else:
+            state = mav.MISSION_STATE_NOT_STARTED
+        mode = 1 if (flight is not None and flight.in_mission) else (2 if state == mav.MISSION_STATE_PAUSED else 0)
+        total = len(missions.items) or 0xFFFF
+        return self.mav.mission_current_encode(missions.current, total, state, mode)
 
     def _target(self):
         flight = self.vehicle.flight

@@ -388,7 +388,7 @@ def test_mission_progress_reports_each_item_reached_once_and_the_current_item():
     assert p.reached == sorted(set(p.reached)) and p.reached[-1] == 5   # the NAV_LAND too, on touchdown (PX4)
     assert {0, 1, 2, 4} <= set(p.reached)                                 # every nav item before the land
     sent_current = [m.seq for m in p.sent if m.get_type() == "MISSION_CURRENT"]
-    assert sent_current == currents[1:]                                   # each change published at once
+    assert sent_current == currents[1:] + [5]   # each change published at once, and the completion at touchdown
 
 
 def test_arming_in_mission_mode_starts_at_the_current_item():
