@@ -303,6 +303,7 @@ class VehicleStateMachine:
         if result == ACCEPTED:
             self.answered_us, self.answer = -1, None
             self.missions.current = 0
+            self.missions.completed = False
             self.sub_mode = SUB_LOITER
             self._text("vehicle reset to its initial state", mav.MAV_SEVERITY_INFO)
         self._ack(mav.MAV_CMD_PREFLIGHT_REBOOT_SHUTDOWN, result, src)

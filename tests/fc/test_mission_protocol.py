@@ -83,6 +83,26 @@ def fly(gcs, items, legacy=False):
     return flightlog.read(path)[0]
 
 
+def test_a_mission_flown_to_touchdown_reports_every_item_reached_and_stays_complete_after_landing(gcs):
+    upload_ok(gcs, HOP)
+    gcs.reset()
+    cur = gcs.request(mav.MAVLINK_MSG_ID_MISSION_CURRENT, "MISSION_CURRENT")
+    assert (cur.seq, cur.total, cur.mission_state) == (0, 3, mav.MISSION_STATE_NOT_STARTED)
+    gcs.mark()
+    assert gcs.command_long(mav.MAV_CMD_COMPONENT_ARM_DISARM, 1) == mav.MAV_RESULT_ACCEPTED
+    assert gcs.command_long(mav.MAV_CMD_MISSION_START, 0, 0) == mav.MAV_RESULT_ACCEPTED
+    seen = gcs.collect(lambda m: m.get_type() == "STATUSTEXT" and m.text.startswith("FLIGHT LOG"), 60,
+                       ("MISSION_ITEM_REACHED", "MISSION_CURRENT", "STATUSTEXT"))
+    assert [m.seq for _, m in seen if m.get_type() == "MISSION_ITEM_REACHED"] == [0, 1, 2]
+    states = [(m.seq, m.mission_state) for _, m in seen if m.get_type() == "MISSION_CURRENT"]
+    assert (2, mav.MISSION_STATE_COMPLETE) in states and mav.MISSION_STATE_ACTIVE in {s for _, s in states}
+    assert states.index((2, mav.MISSION_STATE_COMPLETE)) > max(i for i, (_, s) in enumerate(states)
+                                                                if s == mav.MISSION_STATE_ACTIVE)
+    later = gcs.expect("MISSION_CURRENT", None, 3, "streamed after landing")   # the 1 Hz stream, disarmed
+    assert (later.seq, later.total, later.mission_state) == (2, 3, mav.MISSION_STATE_COMPLETE)
+    assert not gcs.armed()
+
+
 def test_mission_clear_all_empties_the_mission(gcs):
     upload_ok(gcs, HOP)
     gcs.send("mission_clear_all", *gcs.target, mav.MAV_MISSION_TYPE_MISSION)
@@ -90,7 +110,7 @@ def test_mission_clear_all_empties_the_mission(gcs):
     assert ack.type == mav.MAV_MISSION_ACCEPTED
     assert gcs.download() == []
     cur = gcs.request(mav.MAVLINK_MSG_ID_MISSION_CURRENT, "MISSION_CURRENT")
-    assert cur.total == 0 and cur.mission_state == mav.MISSION_STATE_NO_MISSION
+    assert cur.total == 0xFFFF and cur.mission_state == mav.MISSION_STATE_NO_MISSION   # UINT16_MAX: none (MAVLink)
     assert gcs.command_long(mav.MAV_CMD_COMPONENT_ARM_DISARM, 1) == mav.MAV_RESULT_DENIED   # nothing to fly
 
 

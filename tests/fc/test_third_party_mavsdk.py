@@ -8,9 +8,11 @@ import time
 
 from mavsdk import ComponentType, Configuration, Mavsdk
 from mavsdk.plugins.action import Action, ActionError
+from mavsdk.plugins.mission import Mission
 from mavsdk.plugins.mission_raw import MissionItem, MissionRaw, MissionRawResult
 from mavsdk.plugins.telemetry import Telemetry
 
+from quadlib import mission as M
 from tests.pairs import hop_items, pair
 
 def test_mavsdk_flies_a_mission_to_landing(tmp_path, instance):
@@ -74,3 +76,54 @@ def fly_with(mission, action, telemetry):
     # MAVSDK calls subscribers from its own thread: its last call may come a moment after armed() reads False
     assert wait_until(lambda: armed and armed[-1] is False, 5), armed
     assert not telemetry.in_air()
+
+
+def global_hop() -> list[MissionItem]:
+    """The hop of tests.missions in MAVSDK's own frame (global, altitude over home, 1e7 deg):
+    the only one its Mission plugin downloads, and it must, to tell when a mission is finished."""
+    home, out = M.Home(), []
+    for i, it in enumerate(hop_items()):
+        e, n, up = it.local_enu(home)
+        lat, lon = home.to_global(e, n) if it.has_position() else (0.0, 0.0)
+        out.append(MissionItem(seq=i, frame=M.FRAME_GLOBAL_REL_INT, command=it.command, current=int(i == 0),
+                               autocontinue=1, param1=it.param1, param2=it.param2, param3=it.param3,
+                               param4=float("nan") if it.command != M.NAV_WAYPOINT else 0.0,
+                               x=int(round(lat * 1e7)), y=int(round(lon * 1e7)), z=up, mission_type=0))
+    return out
+
+
+def test_mavsdk_mission_progress_counts_up_to_total_and_the_mission_is_finished_after_landing(tmp_path, instance):
+    with pair(instance, tmp_path, connect=False):
+        sdk = Mavsdk(Configuration.create_with_component_type(ComponentType.GROUND_STATION))
+        sdk.add_any_connection(f"udpin://0.0.0.0:{14550 + 10 * instance}")
+        system = sdk.first_autopilot(20.0)
+        assert system is not None
+        raw, plan, action, telemetry = MissionRaw(system), Mission(system), Action(system), Telemetry(system)
+        try:
+            items = global_hop()
+            assert raw.upload_mission(items) == MissionRawResult.SUCCESS
+            assert len(plan.download_mission().mission_items) == 2   # MAVSDK folds takeoff into its first item
+            progress = []
+            raw.subscribe_mission_progress(lambda value, _: progress.append((value.current, value.total)))
+            assert plan.is_mission_finished() is False
+            arm_when_ready(action)
+            landed = threading.Event()
+            seen_air = []
+
+            def on_in_air(value, _):
+                seen_air.append(bool(value))
+                if True in seen_air and not value:
+                    landed.set()
+            telemetry.subscribe_in_air(on_in_air)
+            assert raw.start_mission() == MissionRawResult.SUCCESS
+            assert landed.wait(60), seen_air
+            assert wait_until(lambda: progress and progress[-1] == (3, 3), 5), progress
+            assert [c for c, _ in progress] == sorted(c for c, _ in progress)   # counts up, never back
+            assert {c for c, _ in progress} >= {1, 2, 3}
+            assert wait_until(plan.is_mission_finished, 5)
+            time.sleep(2.5)                         # MISSION_CURRENT streams on at 1 Hz after landing
+            assert (raw.mission_progress().current, raw.mission_progress().total) == (3, 3)
+            assert plan.is_mission_finished() is True
+        finally:
+            del raw, plan, action, telemetry, system
+            sdk.destroy()
