@@ -2,8 +2,9 @@
 
 It only moves bytes and time. Each simulator datagram becomes a sample for the vehicle
 state machine (fc.state_machine), which answers it in lockstep while a flight is active;
-ground-station messages go to the mission server, the parameter server and the command
-table (fc.mission_server, fc.param_store, fc.commands); telemetry (fc.telemetry),
+ground-station messages go to the mission server, the parameter server, the command
+table and the read-only MAVFTP server of the flight logs (fc.mission_server, fc.param_store,
+fc.commands, fc.ftp); telemetry (fc.telemetry),
 failsafes and mission timeouts run on the wall clock, once per CHORES_S in flight. Those
 parts hold the logic and none of them touches a socket or reads the clock.
 
@@ -31,6 +32,7 @@ from fc.authority import Authority
 from fc.commands import CommandTable
 from fc.control import ControlModel
 from fc.flight import Flight
+from fc.ftp import FtpServer, log_folder
 from fc.mission_server import MissionServer
 from fc.param_store import ParamServer, ParamStore
 from fc.state_machine import VehicleStateMachine
@@ -105,7 +107,8 @@ class Autopilot:
             flight_ended=self._report_flight, ack=self._ack)
         self.tele = Telemetry(self.mav, self.send_gcs, self.vehicle, self.missions, opt.home, opt.instance)
         self.commands = CommandTable(self.vehicle, self.missions, self.tele, self._ack, self.text)
-        self.services = (self.missions, self.param_server, self.commands)   # each: handle(msg, now) -> bool
+        self.ftp = FtpServer(self.mav, self.send_gcs, log_folder(opt.log_dir, opt.instance))   # the flight logs, read-only
+        self.services = (self.missions, self.param_server, self.commands, self.ftp)   # each: handle(msg, now) -> bool
         self.authority = Authority(self.mav, self.vehicle, ack=self._ack, param_echo=self.param_server.echo,
                                    mission_ack=self.missions.ack, text=self.text, key=opt.signing_key)
         self.last_log: Path | None = None
@@ -183,7 +186,7 @@ class Autopilot:
         """The end of flight ``number``: its log file, STATUSTEXTs and NAMED_VALUE_FLOATs (README)."""
         data = f.log_array()   # once: 7 ms for a figure-8
         summary = f.summary(data)
-        path = self.opt.log_dir / f"instance{self.opt.instance}" / f"flight-{number:04d}.npy"
+        path = log_folder(self.opt.log_dir, self.opt.instance) / f"flight-{number:04d}.npy"
         meta = {"controller": f.controller.name, "outcome": summary["outcome"],
                 "gains": dataclasses.asdict(f.controller.gains), "control_period_s": f.controller.dt_s,
                 "instance": self.opt.instance}

@@ -1,26 +1,38 @@
 """MAVProxy 1.8 (PyPI ``MAVProxy``) driven through its prompt, as a user types: a real
 third-party ground station for the tests. ``session`` starts ``mavproxy.py`` on a UDP
-port, types each command after its pause, stops it and returns everything it printed."""
+port, types each command after its pause, stops it and returns everything it printed;
+``timed_session`` returns each printed line with the moment it came (MAVProxy unbuffered)."""
 from __future__ import annotations
 
+import os
 import subprocess
+import threading
 import time
 
 MODULES = "signing,cmdlong,arm,mode"   # MAVProxy loads many modules by default; these keep it quick
+
+
+def _start(port: int, cwd, modules: str, master: str | None, unbuffered: bool = False) -> subprocess.Popen:
+    env = {**os.environ, "PYTHONUNBUFFERED": "1"} if unbuffered else None
+    return subprocess.Popen(["mavproxy.py", f"--master={master or f'udpin:127.0.0.1:{port}'}", "--nowait",
+                             f"--default-modules={modules}"], stdin=subprocess.PIPE,
+                            stdout=subprocess.PIPE, stderr=subprocess.STDOUT, text=True, cwd=cwd, env=env)
+
+
+def _type(proc: subprocess.Popen, commands) -> None:
+    for pause, line in commands:
+        time.sleep(pause)
+        proc.stdin.write(line + "\n")
+        proc.stdin.flush()
 
 
 def session(port: int, commands: list[tuple[float, str]], cwd, modules: str = MODULES, seconds: float = 40.0,
             master: str | None = None) -> str:
     """MAVProxy's output after typing ``commands`` ((pause s, line) each) at its prompt.
     It listens on ``udpin:127.0.0.1:PORT`` (or ``master``), writes its logs in ``cwd``."""
-    proc = subprocess.Popen(["mavproxy.py", f"--master={master or f'udpin:127.0.0.1:{port}'}", "--nowait",
-                             f"--default-modules={modules}"], stdin=subprocess.PIPE,
-                            stdout=subprocess.PIPE, stderr=subprocess.STDOUT, text=True, cwd=cwd)
+    proc = _start(port, cwd, modules, master)
     try:
-        for pause, line in commands:
-            time.sleep(pause)
-            proc.stdin.write(line + "\n")
-            proc.stdin.flush()
+        _type(proc, commands)
     finally:
         proc.terminate()     # MAVProxy does not stop at the end of its input
         try:
@@ -28,3 +40,28 @@ def session(port: int, commands: list[tuple[float, str]], cwd, modules: str = MO
         except subprocess.TimeoutExpired:
             proc.kill()
             return proc.communicate()[0]
+
+
+def timed_session(port: int, commands: list[tuple[float, str]], cwd, modules: str = MODULES,
+                  master: str | None = None) -> list[tuple[float, str]]:
+    """As ``session``, but [(monotonic s when printed, line)]: MAVProxy's output read as it
+    comes (its prompt-less lines are flushed per line when it writes to a pipe)."""
+    proc = _start(port, cwd, modules, master, unbuffered=True)
+    lines: list[tuple[float, str]] = []
+
+    def read():
+        for line in proc.stdout:
+            lines.append((time.monotonic(), line.rstrip("\n")))
+    reader = threading.Thread(target=read, daemon=True)
+    reader.start()
+    try:
+        _type(proc, commands)
+    finally:
+        proc.terminate()
+        try:
+            proc.wait(timeout=5)
+        except subprocess.TimeoutExpired:
+            proc.kill()
+            proc.wait()
+        reader.join(timeout=5)
+    return lines
