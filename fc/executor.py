@@ -216,7 +216,10 @@ def takeoff_plan(point, altitude, speeds: Speeds) -> Plan:
 
 
 def mission_plan(items: list[M.Item], home: M.Home, start, speeds: Speeds, first: int = 0) -> Plan:
-    """The legs of ``items[first:]`` flown from ``start`` (x, y, z up, m)."""
+    """The legs of ``items[first:]`` flown from ``start`` (x, y, z up, m); a home item 0
+    (quadlib.mission.home_item, ArduPilot's convention) is not flown."""
+    if first == 0 and M.home_item(items, home):
+        first = 1
     legs: list[Leg] = []
     here = tuple(start)
     speed = speeds.cruise_m_s

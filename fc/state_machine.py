@@ -92,7 +92,7 @@ class VehicleStateMachine:
         if self.pending_reset is not None:
             return "a reset is in progress"
         if not force:
-            return M.validate_mission(self.missions.items)
+            return M.validate_mission(self.missions.items, self.home)
         return None
 
     # -- events from the simulator -------------------------------------------------
@@ -208,7 +208,7 @@ class VehicleStateMachine:
         if not self.armed:
             return TEMPORARILY_REJECTED
         items = self.missions.items
-        why = M.validate_mission(items)
+        why = M.validate_mission(items, self.home)
         if why:
             self._text(f"mission start refused: {why}", mav.MAV_SEVERITY_WARNING)
             return DENIED

@@ -234,12 +234,23 @@ def export_plan(m: Mission, path: Path) -> None:
     Path(path).write_text(json.dumps(plan, indent=2) + "\n")
 
 
+def _wpl_degrees(e7: int) -> str:
+    """A latitude or longitude in 1e-7 degrees as .waypoints degrees that give it back
+    whether the reader rounds (QGC, ours) or truncates (MAVProxy's int(deg * 1e7)): a
+    quarter unit further from zero, 9 decimals."""
+    return f"{(e7 + math.copysign(0.25, e7)) / 1e7:.9f}" if e7 else "0.000000000"
+
+
 def export_waypoints(m: Mission, path: Path) -> None:
     h = m.home
     lines = ["QGC WPL 110", f"0\t1\t0\t16\t0\t0\t0\t0\t{h.lat_deg:.8f}\t{h.lon_deg:.8f}\t{h.alt_m:.6f}\t1"]
     for i, it in enumerate(m.items, start=1):
         frame, x, y = _degrees(it)
+        if it.frame in M.GLOBAL_FRAMES:
+            x, y = _wpl_degrees(int(it.x)), _wpl_degrees(int(it.y))
+        else:
+            x, y = f"{x:.7f}", f"{y:.7f}"
         lines.append("\t".join([str(i), "0", str(frame), str(it.command)]
                                + [repr(float(v)) for v in (it.param1, it.param2, it.param3, it.param4)]
-                               + [f"{x:.7f}", f"{y:.7f}", repr(float(it.z)), str(it.autocontinue)]))
+                               + [x, y, repr(float(it.z)), str(it.autocontinue)]))
     Path(path).write_text("\n".join(lines) + "\n")

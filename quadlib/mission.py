@@ -151,8 +151,39 @@ def validate_item(item: Item, home: Home) -> tuple[int, str] | None:
     return None
 
 
-def validate_mission(items: list[Item]) -> str | None:
-    """None if the whole mission can be flown from the ground, else why not."""
+HOME_ITEM_TOLERANCE_M = 0.5   # a file's home line is the vehicle's home within this, across and up
+
+
+def _home_item_shape(items: list[Item]) -> bool:
+    """Item 0 has the form of ArduPilot's home item: NAV_WAYPOINT in an absolute global
+    frame, the mission's first NAV_TAKEOFF right after it among the nav items."""
+    nav = [i for i in items[1:] if i.command in NAV_COMMANDS]
+    return (len(items) > 1 and items[0].command == NAV_WAYPOINT and items[0].frame in (FRAME_GLOBAL, FRAME_GLOBAL_INT)
+            and bool(nav) and nav[0].command == NAV_TAKEOFF)
+
+
+def _home_item_offset_m(item: Item, home: Home) -> float:
+    e, n, up = item.local_enu(home)
+    return max(math.hypot(e, n), abs(up))
+
+
+def home_item(items: list[Item], home: Home) -> bool:
+    """True if item 0 is the home position as ArduPilot keeps it, the first line of a
+    QGC WPL 110 file that MAVProxy's ``wp load`` uploads as item 0: NAV_WAYPOINT, absolute
+    global frame, at ``home`` (within HOME_ITEM_TOLERANCE_M), a NAV_TAKEOFF next. Such an
+    item is stored and downloaded as sent, but not flown: the mission starts after it."""
+    return _home_item_shape(items) and _home_item_offset_m(items[0], home) <= HOME_ITEM_TOLERANCE_M
+
+
+def validate_mission(items: list[Item], home: Home | None = None) -> str | None:
+    """None if the whole mission can be flown from the ground, else why not. With ``home``,
+    a home item 0 (``home_item``) is passed over, and one planned for another home named."""
+    if home is not None and _home_item_shape(items):
+        off = _home_item_offset_m(items[0], home)
+        if off > HOME_ITEM_TOLERANCE_M:
+            return (f"item 0 is a home position (a .waypoints file's first line) {off:.1f} m from this "
+                    f"vehicle's home: the mission was planned for another home")
+        items = items[1:]
     nav = [i for i in items if i.command in NAV_COMMANDS]
     if not nav:
         return "no mission: upload one with a NAV_TAKEOFF first and a NAV_LAND last"

@@ -63,7 +63,8 @@ def assert_items(got: list[tuple]):
             assert p2 == 1.0                                   # 1 m/s
             continue
         assert frame == M.FRAME_GLOBAL_REL                     # relative altitude (the float frame of _INT)
-        assert lat == pytest.approx(wlat, abs=0.6 * E7) and lon == pytest.approx(wlon, abs=0.6 * E7)
+        # within half a unit of 1e-7 degree (the stored integer), plus the quarter unit a .waypoints file adds
+        assert lat == pytest.approx(wlat, abs=0.8 * E7) and lon == pytest.approx(wlon, abs=0.8 * E7)
         assert alt == walt
 
 

@@ -50,6 +50,23 @@ def test_plan_file_is_what_qgroundcontrol_reads(tmp_path):
     assert len(first["params"]) == 7 and abs(first["params"][4] - 43.5867) < 1e-3
 
 
+def test_waypoints_coordinates_give_the_same_integer_to_readers_that_truncate_or_round(tmp_path):
+    """MAVProxy's ``wp load`` sends int(deg * 1e7) (pymavlink floats, truncated); QGC and
+    ours round. Both must get the mission's own 1e-7-degree integers back."""
+    m = missionfile.load(FIG8)
+    path = tmp_path / "f8.waypoints"
+    missionfile.export_waypoints(m, path)
+    rows = [line.split("\t") for line in path.read_text().splitlines()[2:]]
+    checked = 0
+    for it, row in zip(m.items, rows, strict=True):
+        if it.frame not in M.GLOBAL_FRAMES:
+            continue
+        for want, text in ((it.x, row[8]), (it.y, row[9])):
+            assert int(float(text) * 1.0e7) == want == round(float(text) * 1e7), (text, want)
+            checked += 1
+    assert checked == 2 * 66
+
+
 def test_waypoints_file_has_the_wpl_110_layout(tmp_path):
     path = tmp_path / "f8.waypoints"
     missionfile.export_waypoints(missionfile.load(FIG8), path)
