@@ -5,6 +5,7 @@ port, types each command after its pause, stops it and returns everything it pri
 from __future__ import annotations
 
 import os
+import re
 import subprocess
 import threading
 import time
@@ -42,10 +43,11 @@ def session(port: int, commands: list[tuple[float, str]], cwd, modules: str = MO
             return proc.communicate()[0]
 
 
-def timed_session(port: int, commands: list[tuple[float, str]], cwd, modules: str = MODULES,
-                  master: str | None = None) -> list[tuple[float, str]]:
+def timed_session(port: int, commands: list[tuple[float | str, str]], cwd, modules: str = MODULES,
+                  master: str | None = None, wait_s: float = 120.0) -> list[tuple[float, str]]:
     """As ``session``, but [(monotonic s when printed, line)]: MAVProxy's output read as it
-    comes (its prompt-less lines are flushed per line when it writes to a pipe)."""
+    comes (unbuffered). A command's pause may instead be a regular expression: the line is
+    typed once MAVProxy has printed a line matching it (AssertionError after ``wait_s``)."""
     proc = _start(port, cwd, modules, master, unbuffered=True)
     lines: list[tuple[float, str]] = []
 
@@ -55,7 +57,18 @@ def timed_session(port: int, commands: list[tuple[float, str]], cwd, modules: st
     reader = threading.Thread(target=read, daemon=True)
     reader.start()
     try:
-        _type(proc, commands)
+        for pause, line in commands:
+            if isinstance(pause, str):
+                end = time.monotonic() + wait_s
+                while not any(re.search(pause, text) for _, text in list(lines)):
+                    if time.monotonic() > end:
+                        raise AssertionError(f"MAVProxy printed no line matching {pause!r} within {wait_s} s:\n"
+                                             + "\n".join(text for _, text in lines))
+                    time.sleep(0.05)
+            else:
+                time.sleep(pause)
+            proc.stdin.write(line + "\n")
+            proc.stdin.flush()
     finally:
         proc.terminate()
         try:
