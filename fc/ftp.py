@@ -134,7 +134,7 @@ class FtpServer:
                     real = child.resolve()
                 except (OSError, RuntimeError):
                     continue
-                if not child.name.isascii() or (real != root and root not in real.parents):
+                if not child.name.isascii() or "\t" in child.name or (real != root and root not in real.parents):
                     continue         # what cannot be named on the wire, or points out, is not listed
                 if child.is_dir():
                     entries.append(f"D{child.name}".encode())
