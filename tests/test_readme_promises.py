@@ -88,21 +88,21 @@ PROMISES = {
         "tests/fc/test_mission_progress.py::test_a_restart_clears_completion_and_reports_every_item_again",
         "tests/fc/test_mission_progress.py::test_a_new_mission_clears_completion",
         "tests/fc/test_mission_progress.py::test_setting_the_current_item_clears_completion",
-        "tests/fc/test_mission_protocol.py::"
-        "test_a_mission_flown_to_touchdown_reports_every_item_reached_and_stays_complete_after_landing"],
+        ("tests/fc/test_mission_protocol.py::"
+         "test_a_mission_flown_to_touchdown_reports_every_item_reached_and_stays_complete_after_landing")],
     "so MAVSDK's `MissionRaw.mission_progress()` counts up to the total and\n  `Mission.is_mission_finished()` holds after landing": [
-        "tests/fc/test_third_party_mavsdk.py::"
-        "test_mavsdk_mission_progress_counts_up_to_total_and_the_mission_is_finished_after_landing"],
+        ("tests/fc/test_third_party_mavsdk.py::"
+         "test_mavsdk_mission_progress_counts_up_to_total_and_the_mission_is_finished_after_landing")],
     "it is kept and downloaded as sent, but not flown": [
-        "tests/fc/test_third_party_mavproxy_missions.py::"
-        "test_mavproxy_wp_load_of_our_export_flies_the_yaml_flight_bit_for_bit_and_wp_save_round_trips",
+        ("tests/fc/test_third_party_mavproxy_missions.py::"
+         "test_mavproxy_wp_load_of_our_export_flies_the_yaml_flight_bit_for_bit_and_wp_save_round_trips"),
         "tests/fc/test_third_party_mavproxy_missions.py::test_a_home_item_is_passed_over_only_at_this_vehicles_home"],
     "so `ftp list /` and\n  `ftp get flight-0001.npy` work in MAVProxy": [
         "tests/fc/test_mavftp.py::test_list_gives_files_with_sizes_and_folders_then_eof",
         "tests/fc/test_mavftp.py::test_open_read_and_burst_read_give_the_file_byte_for_byte",
         "tests/fc/test_mavftp.py::test_crc32_is_the_one_px4_and_ardupilot_send",
-        "tests/fc/test_mavftp.py::"
-        "test_mavproxy_gets_its_parameters_within_3_s_lists_and_fetches_a_flight_log_byte_identical"],
+        ("tests/fc/test_mavftp.py::"
+         "test_mavproxy_gets_its_parameters_within_3_s_lists_and_fetches_a_flight_log_byte_identical")],
     "Every write (create, write, remove, mkdir,\n  rmdir, truncate, rename, open for writing) is NAKed FileProtected": [
         "tests/fc/test_mavftp.py::test_every_write_is_refused_as_write_protected_and_changes_nothing",
         "tests/fc/test_mavftp.py::test_an_unknown_opcode_is_nakked_as_unknown",
@@ -185,8 +185,8 @@ PROMISES = {
         "tests/gcs/test_export_and_launch.py::test_export_waypoints_writes_qgc_wpl_110_with_the_home_line_first"],
     "each latitude and longitude there gives\n  back the mission's own 1e-7 degree whether the reader rounds": [
         "tests/gcs/test_missionfile.py::test_waypoints_coordinates_give_the_same_integer_to_readers_that_truncate_or_round",
-        "tests/fc/test_third_party_mavproxy_missions.py::"
-        "test_mavproxy_wp_load_of_our_export_flies_the_yaml_flight_bit_for_bit_and_wp_save_round_trips"],
+        ("tests/fc/test_third_party_mavproxy_missions.py::"
+         "test_mavproxy_wp_load_of_our_export_flies_the_yaml_flight_bit_for_bit_and_wp_save_round_trips")],
     "`launch` starts a pair, prints where QGC/MAVProxy/MAVSDK connect, stops both on Ctrl-C.": [
         "tests/gcs/test_launch.py::test_launch_serves_a_ground_station_and_ctrl_c_stops_everything",
         "tests/gcs/test_export_and_launch.py::test_launch_prints_where_ground_stations_connect",

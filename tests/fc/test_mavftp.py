@@ -262,8 +262,8 @@ def test_mavproxy_gets_its_parameters_within_3_s_lists_and_fetches_a_flight_log_
     print(f"MAVProxy with ftp: {received[0][1]!r} {ready_s:.2f} s after it detected the vehicle")
     assert ready_s <= 3.0, text
     assert "(ftp)" not in received[0][1]                 # over the parameter protocol, not FTP
-    assert re.search(rf"\sflight-0001.npy\t{log.stat().st_size}$", text, re.M), text
-    assert re.search(rf"\sflight-0001.json\t{log.with_suffix('.json').stat().st_size}$", text, re.M), text
+    assert re.search(rf"\sflight-0001.npy\t{log.stat().st_size}$", text, re.MULTILINE), text
+    assert re.search(rf"\sflight-0001.json\t{log.with_suffix('.json').stat().st_size}$", text, re.MULTILINE), text
     assert got.read_bytes() == log.read_bytes()
 
 

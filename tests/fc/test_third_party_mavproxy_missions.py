@@ -28,7 +28,7 @@ from tests.paths import FIGURE8
 def test_mavproxy_wp_load_of_our_export_flies_the_yaml_flight_bit_for_bit_and_wp_save_round_trips(tmp_path, instance):
     exported = tmp_path / "f8.waypoints"
     r = subprocess.run([sys.executable, "-m", "gcs", "export", str(FIGURE8), "--format", "waypoints", "-o",
-                        str(exported)], capture_output=True, text=True, env=ENV)
+                        str(exported)], capture_output=True, text=True, env=ENV, check=False)
     assert r.returncode == 0, r.stderr
     saved = tmp_path / "saved.waypoints"
     mission = missionfile.load(FIGURE8)

@@ -15,6 +15,7 @@ from mavsdk.plugins.telemetry import Telemetry
 from quadlib import mission as M
 from tests.pairs import hop_items, pair
 
+
 def test_mavsdk_flies_a_mission_to_landing(tmp_path, instance):
     with pair(instance, tmp_path, connect=False):
         sdk = Mavsdk(Configuration.create_with_component_type(ComponentType.GROUND_STATION))
@@ -88,7 +89,7 @@ def global_hop() -> list[MissionItem]:
         out.append(MissionItem(seq=i, frame=M.FRAME_GLOBAL_REL_INT, command=it.command, current=int(i == 0),
                                autocontinue=1, param1=it.param1, param2=it.param2, param3=it.param3,
                                param4=float("nan") if it.command != M.NAV_WAYPOINT else 0.0,
-                               x=int(round(lat * 1e7)), y=int(round(lon * 1e7)), z=up, mission_type=0))
+                               x=round(lat * 1e7), y=round(lon * 1e7), z=up, mission_type=0))
     return out
 
 
