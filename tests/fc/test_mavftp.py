@@ -251,8 +251,8 @@ def test_mavproxy_gets_its_parameters_within_3_s_lists_and_fetches_a_flight_log_
     with pair(instance, tmp_path, connect=False):
         log = fly_hop(instance, tmp_path)
         got = tmp_path / "fetched.npy"
-        lines = mavproxy.timed_session(14550 + 10 * instance, [(8.0, "ftp list /"), (2.0, f"ftp get flight-0001.npy {got}"),
-                                                                (4.0, "")],
+        lines = mavproxy.timed_session(14550 + 10 * instance, [(0.2, "ftp set debug 2"), (8.0, "ftp list /"),
+                                                                (2.0, f"ftp get flight-0001.npy {got}"), (4.0, "")],
                                        cwd=tmp_path, modules="signing,cmdlong,arm,mode,param,ftp")
     text = "\n".join(line for _, line in lines)
     detected = next(t for t, line in lines if "Detected vehicle" in line)
@@ -262,6 +262,9 @@ def test_mavproxy_gets_its_parameters_within_3_s_lists_and_fetches_a_flight_log_
     print(f"MAVProxy with ftp: {received[0][1]!r} {ready_s:.2f} s after it detected the vehicle")
     assert ready_s <= 3.0, text
     assert "(ftp)" not in received[0][1]                 # over the parameter protocol, not FTP
+    # MAVProxy's debug 2 prints each reply: its OpenFileRO of @PARAM/param.pck got NAK FileNotFound (10)
+    refused = [t for t, line in lines if re.search(r"< OP seq:\d+ sess:\d+ opcode:129 req_opcode:4 .* \[10\]", line)]
+    assert refused and refused[0] - detected < 1.0, text
     assert re.search(rf"\sflight-0001.npy\t{log.stat().st_size}$", text, re.MULTILINE), text
     assert re.search(rf"\sflight-0001.json\t{log.with_suffix('.json').stat().st_size}$", text, re.MULTILINE), text
     assert got.read_bytes() == log.read_bytes()
