@@ -121,7 +121,7 @@ class VehicleStateMachine:
         if force:
             return None
         if self.sub_mode == SUB_MISSION and not self.offboard:   # PX4 checks a mission when it starts
-            return M.validate_mission(self.missions.items)
+            return M.validate_mission(self.missions.items, self.home)
         if self.offboard and now - self.setpoint_s > OFFBOARD_LOSS_S:
             return "in OFFBOARD without setpoints (stream SET_POSITION_TARGET_LOCAL_NED first)"
         return None
@@ -168,6 +168,8 @@ class VehicleStateMachine:
                 for done in range(self.reached + 1, len(self.missions.items)):
                     self._item_reached(done)
                     self.reached = done
+                self.missions.completed = True
+                self._publish(MISSION_CURRENT)
             self._end_flight()
         else:
             self._send_sim(self.answer)
@@ -260,7 +262,7 @@ class VehicleStateMachine:
         if not self.armed:
             return TEMPORARILY_REJECTED
         items = self.missions.items
-        why = M.validate_mission(items)
+        why = M.validate_mission(items, self.home)
         if why:
             self._text(f"mission start refused: {why}", mav.MAV_SEVERITY_WARNING)
             return DENIED
@@ -270,6 +272,7 @@ class VehicleStateMachine:
             first = 0
         self.missions.current = first
         self.offboard = False
+        self.missions.completed = False
         if self.flight is None:
             self._start_mission(first)
         else:
@@ -402,6 +405,7 @@ class VehicleStateMachine:
         return frames.pos_ned_to_enu(*self.sample.pos_ned_m)
 
     def _start_mission(self, first: int) -> None:
+        self.missions.completed = False
         plan = mission_plan(self.missions.items, self.home, self._position(), self.speeds(), first)
         self.sub_mode = SUB_MISSION
         self._start_flight(plan, in_mission=True)
@@ -436,6 +440,7 @@ class VehicleStateMachine:
         if result == ACCEPTED:
             self.answered_us, self.answer = -1, None
             self.missions.current = 0
+            self.missions.completed = False
             self.sub_mode = SUB_LOITER
             self._text("vehicle reset to its initial state", mav.MAV_SEVERITY_INFO)
         self._ack(mav.MAV_CMD_PREFLIGHT_REBOOT_SHUTDOWN, result, src)

@@ -85,8 +85,8 @@ def test_mavproxy_shows_ctrl_type_2_and_its_param_set_takes_effect(tmp_path, ins
 
 
 def test_mavproxy_has_every_parameter_within_3_s_of_coming_up(tmp_path, instance):
-    """MAVProxy's ftp module is not loaded (the FC has no MAVFTP yet): MAVProxy then asks with
-    PARAM_REQUEST_LIST on its second 1 Hz check. Counted from its "Connect" line, when it is up
+    """MAVProxy's ftp module not loaded (tests/fc/test_mavftp.py times it loaded): MAVProxy then
+    asks with PARAM_REQUEST_LIST on its second 1 Hz check. Counted from its "Connect" line, when it is up
     and listening: the Python start before it (0.5-1 s, more on a loaded machine) is MAVProxy's own."""
     with pair(instance, tmp_path):
         lines = mavproxy.timed_lines(14550 + 10 * instance, f"Received {PARAM_COUNT} parameters", tmp_path,
