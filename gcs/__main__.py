@@ -8,11 +8,17 @@
   report   compare finished flights or campaigns (Markdown table, overlaid figures)
   reproduce  the paper's comparison end to end (15 campaigns, robustness, tables, figures),
            or --check: re-fly the committed seed-0 best gains against the committed table
+
+exit status: 0 done; 1 the run failed (a flight not completed, a command or upload refused by
+the vehicle, a link or pair that failed, a port in use); 2 bad usage or a bad input file;
+130 interrupted (Ctrl-C; for launch, Ctrl-C is its normal end: 0)
 """
 from __future__ import annotations
 
 import argparse
+import dataclasses
 import json
+import math
 import os
 import sys
 import time
@@ -22,18 +28,106 @@ from pathlib import Path
 from quadlib.config import ConfigError
 from quadlib.params import CONTROLLERS
 
+PACKAGE_DIR = Path(__file__).resolve().parent
+DEFAULT_MISSION = "missions/figure8.yaml"     # shipped in the package too (gcs/missions/)
+DEFAULT_CONTROLLER = "smc"
+FIRST_FLY_INSTANCE = 0                        # tune's local pairs: gcs.campaign.FIRST_INSTANCE (100)
+
+EXIT_OK, EXIT_FAILED, EXIT_USAGE, EXIT_INTERRUPTED = 0, 1, 2, 130
+
 
 def _positive_int(text: str) -> int:
-    v = int(text)
+    try:
+        v = int(text)
+    except ValueError:
+        raise argparse.ArgumentTypeError(f"expected a whole number, got {text!r}") from None
     if v < 1:
         raise argparse.ArgumentTypeError(f"must be at least 1, got {v}")
     return v
 
 
-def _gains(controller: str, path: str | None) -> dict:
-    from gcs.fly import gains_params
+def _instance(text: str) -> int:
+    from gcs.processes import MAX_INSTANCE
 
-    return {} if path is None else gains_params(controller, path)
+    try:
+        v = int(text)
+    except ValueError:
+        raise argparse.ArgumentTypeError(f"expected a whole number, got {text!r}") from None
+    if not 0 <= v < MAX_INSTANCE:
+        raise argparse.ArgumentTypeError(f"must be from 0 to {MAX_INSTANCE - 1}, got {v}")
+    return v
+
+
+def _speedup(text: str) -> float:
+    try:
+        v = float(text)
+    except ValueError:
+        raise argparse.ArgumentTypeError(f"expected a number, got {text!r}") from None
+    if not (math.isfinite(v) and v >= 0):
+        raise argparse.ArgumentTypeError(f"must be 0 (as fast as possible) or a positive factor, got {text}")
+    return v
+
+
+def _ned(text: str) -> tuple:
+    try:
+        n, e, d = (float(v) for v in text.split(","))
+    except ValueError:
+        raise argparse.ArgumentTypeError(f"expected N,E,D in metres, got {text!r}") from None
+    if not all(math.isfinite(v) for v in (n, e, d)):
+        raise argparse.ArgumentTypeError(f"expected finite N,E,D in metres, got {text!r}")
+    return (n, e, d)
+
+
+def _version() -> str:
+    from importlib.metadata import PackageNotFoundError, version
+
+    try:
+        return version("quadtune")
+    except PackageNotFoundError:
+        return "(not installed: run pip install -e . in the checkout)"
+
+
+def _mission(path: str):
+    """The mission file at ``path``; a relative path that does not exist from here but
+    names a mission shipped with the package (``missions/figure8.yaml``) is read from
+    there, keeping the name it was given (campaigns record it, and --resume compares it)."""
+    from gcs import missionfile
+
+    p = Path(path)
+    if not p.is_absolute() and not p.exists() and (PACKAGE_DIR / p).is_file():
+        return dataclasses.replace(missionfile.load(PACKAGE_DIR / p), source=str(path))
+    return missionfile.load(p)
+
+
+def _controller_and_gains(args) -> tuple[str, dict]:
+    """The law to fly and its gains: --controller, else the gains file's own ``controller:``
+    (a campaign's best.yaml names it; fc/gains/*.yaml do not), else smc; a file naming
+    another law than --controller is refused in one line."""
+    from gcs.fly import gains_params
+    from quadlib.config import load_yaml_mapping
+
+    if args.gains is None:
+        return args.controller or DEFAULT_CONTROLLER, {}
+    named = load_yaml_mapping(args.gains).get("controller")
+    if named is not None and (not isinstance(named, str) or named not in CONTROLLERS):
+        raise ConfigError(f"{args.gains}: controller: {named!r} is not one of {', '.join(CONTROLLERS)}")
+    if args.controller and named and args.controller != named:
+        raise ConfigError(f"{args.gains}: controller: the file holds {named} gains, not {args.controller}: "
+                          f"leave --controller out or pass --controller {named}")
+    controller = args.controller or named or DEFAULT_CONTROLLER
+    return controller, gains_params(controller, args.gains)
+
+
+def _link(url: str, timeout_s: float, key):
+    """A Link to ``url``; a port that cannot be opened (in use, not this machine's) is a
+    LinkError in one line, not a traceback."""
+    from gcs.link import Link, LinkError
+
+    try:
+        return Link(url, timeout_s=timeout_s, signing_key=key)
+    except OSError as exc:
+        raise LinkError(f"cannot open {url}: {exc.strerror or exc} (is another ground station or gcs "
+                        "listening on that port?)") from None
 
 
 def _key(args):
@@ -43,41 +137,62 @@ def _key(args):
     return read_key(args.signing_key) if args.signing_key else None
 
 
-def cmd_launch(args) -> int:
-    from gcs.processes import Pair, free_instance, ports
+def connect_lines(instance: int) -> list[str]:
+    """How each ground station reaches the FC of ``instance`` (it sends to 14550 + 10·I)."""
+    from gcs.processes import ports
 
-    instance = args.instance if args.instance is not None else free_instance()
-    n, e, d = (float(v) for v in args.start_ned.split(","))
+    _, gcs_port, _ = ports(instance)
+    if gcs_port == 14550:
+        qgc = "nothing to do: its default UDP link listens on 14550"
+    else:
+        qgc = (f"its default link listens on 14550, not {gcs_port}: Application Settings > Comm Links > "
+               f"Add, type UDP, port {gcs_port}, then Connect")
+    return [f"  QGroundControl: {qgc}",
+            f"  MAVProxy:       mavproxy.py --master=udpin:127.0.0.1:{gcs_port}",
+            f"  MAVSDK:         add_any_connection(\"udpin://0.0.0.0:{gcs_port}\")",
+            f"  pymavlink:      mavutil.mavlink_connection(\"udpin:127.0.0.1:{gcs_port}\")"]
+
+
+def cmd_launch(args) -> int:
+    from gcs.processes import Pair, claim_instance, ports
+
+    claim = None
+    if args.instance is None:
+        instance, claim = claim_instance(0)
+    else:
+        instance = args.instance   # exactly this one: a busy instance is refused by the FC itself
     signed = ("--signing-key", args.signing_key) if _key(args) else ()
-    pair = Pair(instance, args.controller, (n, e, d), args.speedup, Path(args.log_dir),
-                sim_args=("--exit-with-parent",), fc_args=("--exit-with-parent", *signed))
+    pair = Pair(instance, args.controller, args.start_ned, args.speedup, Path(args.log_dir),
+                sim_args=("--exit-with-parent",), fc_args=("--exit-with-parent", *signed), echo=sys.stderr)
     try:   # from here on, Ctrl-C at any moment stops both children
         pair.start()
-        _, gcs_port, fc_port = ports(instance)
-        print(f"instance {instance}: simulator udp 127.0.0.1:{ports(instance)[0]}, flight controller "
-              f"({args.controller})")
-        print(f"  ground stations: it sends to udp 127.0.0.1:{gcs_port} and answers on udp port {fc_port}")
-        print(f"  QGroundControl: listens on {gcs_port} by default (instance 0)")
-        print(f"  MAVProxy:       mavproxy.py --master=udpin:127.0.0.1:{gcs_port}")
-        print(f"  MAVSDK:         udpin://0.0.0.0:{gcs_port}")
+        sim_port, gcs_port, fc_port = ports(instance)
+        pace = "real time" if args.speedup == 1 else ("as fast as it goes" if args.speedup == 0
+                                                      else f"{args.speedup:g}x real time")
+        print(f"instance {instance}: simulator udp 127.0.0.1:{sim_port}, flight controller ({args.controller}), "
+              f"{pace}")
+        print(f"  the flight controller sends to udp 127.0.0.1:{gcs_port} and answers on udp port {fc_port}")
+        print("\n".join(connect_lines(instance)))
         if signed:
             print("  signing:        commands must be signed; in MAVProxy: signing key <the passphrase in "
                   f"{args.signing_key}>")
-        print("Ctrl-C stops both.", flush=True)
+        print("Its own lines (fc: ..., sitl: ...) follow on stderr. Ctrl-C stops both.", flush=True)
         while pair.alive():
             time.sleep(0.2)
-        print("a child process exited; stopping", file=sys.stderr)
-        return 1
+        print("gcs: a child process exited; stopping", file=sys.stderr)
+        return EXIT_FAILED
     except KeyboardInterrupt:
-        return 0
+        return EXIT_OK
     finally:
         pair.stop()
+        if claim is not None:
+            os.close(claim)
 
 
 def cmd_export(args) -> int:
     from gcs import missionfile
 
-    mission = missionfile.load(args.mission)
+    mission = _mission(args.mission)
     out = Path(args.output)
     (missionfile.export_plan if args.format == "plan" else missionfile.export_waypoints)(mission, out)
     print(f"wrote {out}: {len(mission.items)} items")
@@ -85,12 +200,10 @@ def cmd_export(args) -> int:
 
 
 def cmd_upload(args) -> int:
-    from gcs import missionfile
-    from gcs.link import Link
     from quadlib import mission as M
 
-    mission = missionfile.load(args.mission)
-    link = Link(args.connect, timeout_s=args.timeout, signing_key=_key(args))
+    mission = _mission(args.mission)
+    link = _link(args.connect, args.timeout, _key(args))
     try:
         result = link.upload(mission.items)
     finally:
@@ -99,38 +212,38 @@ def cmd_upload(args) -> int:
 
     entry = mav.enums["MAV_MISSION_RESULT"].get(result)
     print(f"MISSION_ACK: {entry.name if entry else result} ({len(mission.items)} items)")
-    return 0 if result == M.ACCEPTED else 1
+    return EXIT_OK if result == M.ACCEPTED else EXIT_FAILED
 
 
 def cmd_fly(args) -> int:
-    from gcs import fly, missionfile
-    from gcs.link import Link
+    from gcs import fly
 
-    mission = missionfile.load(args.mission)
-    gains = _gains(args.controller, args.gains)
-    out = Path(args.out) if args.out else Path("runs") / f"fly-{args.controller}-{datetime.now():%Y%m%d-%H%M%S}"
+    mission = _mission(args.mission)
+    controller, gains = _controller_and_gains(args)
+    key = _key(args)
+    out = Path(args.out) if args.out else Path("runs") / f"fly-{controller}-{datetime.now():%Y%m%d-%H%M%S}"
     if args.connect:
-        link = Link(args.connect, timeout_s=20, signing_key=_key(args))
+        link = _link(args.connect, 20, key)
         try:
-            summary, data = fly.fly(link, mission, args.controller, gains)
+            summary, data = fly.fly(link, mission, controller, gains)
         finally:
             link.close()
     else:
-        summary, data = fly.fly_on_new_pair(mission, args.controller, gains, out / "fc-logs", args.speedup,
-                                            signing_key_file=args.signing_key)
+        summary, data = fly.fly_on_new_pair(mission, controller, gains, out / "fc-logs", args.speedup,
+                                            signing_key_file=args.signing_key, first_instance=args.instance)
     fly.write_outputs(out, summary, data)
-    print(f"{args.controller}: {summary['outcome'].lower().replace('_', ' ')}, {summary['flight_time_s']:.2f} s "
+    print(f"{controller}: {summary['outcome'].lower().replace('_', ' ')}, {summary['flight_time_s']:.2f} s "
           f"of flight in {summary['wall_time_s']:.2f} s of wall time")
     print(fly.table(summary))
     print(f"summary, log and figures in {out}/")
-    return 0 if summary["completed"] else 1
+    return EXIT_OK if summary["completed"] else EXIT_FAILED
 
 
 def cmd_tune(args) -> int:
-    from gcs import campaign, missionfile
+    from gcs import campaign
     from gcs.pso import PSOConfig
 
-    mission = missionfile.load(args.mission)
+    mission = _mission(args.mission)
     space = campaign.load_bounds(args.controller, args.bounds)
     cfg = PSOConfig(particles=args.particles, iterations=args.iterations, inertia=args.inertia,
                     cognitive=args.cognitive, social=args.social, seed=args.seed)
@@ -143,21 +256,23 @@ def cmd_tune(args) -> int:
             pool = cluster.DaskPool(args.scheduler, args.controller, mission)
         except campaign.CampaignError as exc:
             print(f"gcs: {exc}", file=sys.stderr)
-            return 1
+            return EXIT_FAILED
         where = f"the Dask cluster at {args.scheduler} ({pool.threads()} worker threads)"
     print(f"tuning {args.controller}: {len(space.keys)} gains, {cfg.particles} particles x {cfg.iterations} "
           f"iterations = {cfg.particles * cfg.iterations} missions on {where}, seed {cfg.seed}", flush=True)
     try:
-        result = campaign.run(args.controller, mission, space, cfg, out, workers, resume=args.resume, pool=pool)
+        result = campaign.run(args.controller, mission, space, cfg, out, workers, resume=args.resume, pool=pool,
+                              first_instance=args.instance)
     except KeyboardInterrupt:
-        print(f"interrupted; finished trials are in {out}/trials.jsonl — continue with --resume", file=sys.stderr)
-        return 130
+        print(f"gcs: interrupted; finished trials are in {out}/trials.jsonl — continue with --resume",
+              file=sys.stderr)
+        return EXIT_INTERRUPTED
     except campaign.CampaignError as exc:
         print(f"gcs: {exc}", file=sys.stderr)
-        return 1
+        return EXIT_FAILED
     print(f"best total IAE {result['best_fitness']:.6g}; gains in {out}/best.yaml "
           f"({result['trials_flown_now']} missions flown now)")
-    return 0
+    return EXIT_OK
 
 
 def cmd_report(args) -> int:
@@ -166,7 +281,7 @@ def cmd_report(args) -> int:
     out = Path(args.out)
     print(report.report([Path(p) for p in args.runs], out))
     print(f"\nreport.md and figures in {out}/")
-    return 0
+    return EXIT_OK
 
 
 def cmd_reproduce(args) -> int:
@@ -177,31 +292,31 @@ def cmd_reproduce(args) -> int:
     bad = [c for c in controllers if c not in CONTROLLERS]
     if bad:
         print(f"gcs: --controllers: unknown {', '.join(bad)} (choose from {', '.join(CONTROLLERS)})", file=sys.stderr)
-        return 2
+        return EXIT_USAGE
     committed = Path(args.results)
     if args.check:
         diffs = reproduce.check(committed, controllers)
         for d in diffs:
             print(f"DIFFERENT {d}")
         print("the committed seed-0 rows hold" if not diffs else f"{len(diffs)} numbers differ from {committed}")
-        return 0 if not diffs else 1
+        return EXIT_OK if not diffs else EXIT_FAILED
     try:
         seeds = tuple(int(s) for s in args.seeds.split(","))
     except ValueError:
         print(f"gcs: --seeds: expected comma-separated integers, got {args.seeds!r}", file=sys.stderr)
-        return 2
+        return EXIT_USAGE
     out = Path(args.out)
     t0 = time.monotonic()
     try:
         r = reproduce.reproduce(out, args.workers or os.cpu_count() or 1, controllers, seeds, args.scheduler,
                                 dict(particles=args.particles, iterations=args.iterations))
     except KeyboardInterrupt:
-        print(f"interrupted; run the same command again to continue (finished work is kept in {out}/)",
+        print(f"gcs: interrupted; run the same command again to continue (finished work is kept in {out}/)",
               file=sys.stderr)
-        return 130
+        return EXIT_INTERRUPTED
     except CampaignError as exc:
         print(f"gcs: {exc}", file=sys.stderr)
-        return 1
+        return EXIT_FAILED
     print((out / "results.md").read_text())
     print(f"tables in {out}/results.md, numbers in {out}/results.json, figures in {out}/figures/ "
           f"({(time.monotonic() - t0) / 60:.1f} min now)")
@@ -209,80 +324,134 @@ def cmd_reproduce(args) -> int:
         diffs = reproduce.compare(r, json.loads((committed / "results.json").read_text()))
         print(f"identical to {committed}/results.json, bit for bit" if not diffs
               else f"{len(diffs)} numbers differ from {committed}/results.json, e.g. {diffs[0]}")
-    return 0
+    return EXIT_OK
+
+
+class _Help(argparse.RawDescriptionHelpFormatter, argparse.ArgumentDefaultsHelpFormatter):
+    """Keeps the description's layout and shows each option's default (none for options
+    whose default is 'not given' or a flag's off)."""
+
+    def _get_help_string(self, action):
+        if action.default is None or isinstance(action.default, bool):
+            return action.help
+        return super()._get_help_string(action)
+
+
+def parser() -> argparse.ArgumentParser:
+    p = argparse.ArgumentParser(prog="python -m gcs", description=__doc__, formatter_class=_Help)
+    p.add_argument("--version", action="version", version=f"quadtune {_version()}",
+                   help="print the installed quadtune version and exit")
+    sub = p.add_subparsers(dest="command", required=True, metavar="COMMAND")
+
+    def command(name: str, help: str):
+        return sub.add_parser(name, help=help, description=help, formatter_class=_Help)
+
+    def signing(s, text: str):
+        s.add_argument("--signing-key", metavar="FILE", help=text)
+
+    s = command("launch", "start a simulator + flight controller pair for QGroundControl, MAVProxy or MAVSDK")
+    s.add_argument("--instance", type=_instance, metavar="I",
+                   help="exactly this instance (ports 14550+10·I, 18570+10·I, 9002+10·I); "
+                        "default: the first free one from 0 up, claimed")
+    s.add_argument("--controller", choices=CONTROLLERS, default=DEFAULT_CONTROLLER, help="the law the FC flies")
+    s.add_argument("--speedup", type=_speedup, default=1.0, help="simulated time per wall time: 1 real time, "
+                                                                 "0 as fast as possible")
+    s.add_argument("--start-ned", type=_ned, default="0,3,0", metavar="N,E,D",
+                   help="initial position in m, local NED (the default: the figure-8's start)")
+    s.add_argument("--log-dir", default="runs/fc", help="where the FC writes each flight's log")
+    signing(s, "the FC obeys only writes signed with the passphrase in FILE (MAVLink 2 signing)")
+    s.set_defaults(func=cmd_launch)
+
+    s = command("export", "write a mission as a QGroundControl .plan or a QGC WPL 110 .waypoints file")
+    s.add_argument("mission", help="mission file (.yaml, .plan, .waypoints)")
+    s.add_argument("--format", choices=["plan", "waypoints"], required=True, help="the file format to write")
+    s.add_argument("-o", "--output", required=True, metavar="FILE", help="the file to write")
+    s.set_defaults(func=cmd_export)
+
+    s = command("upload", "upload a mission (.yaml, .plan, .waypoints) to a running flight controller")
+    s.add_argument("mission", help="mission file (.yaml, .plan, .waypoints)")
+    s.add_argument("--connect", required=True, metavar="URL", help="pymavlink address, e.g. udpin:127.0.0.1:14550")
+    s.add_argument("--timeout", type=float, default=10.0, help="seconds to wait for the FC's HEARTBEAT")
+    signing(s, "MAVLink 2 signing with the passphrase in FILE")
+    s.set_defaults(func=cmd_upload)
+
+    s = command("fly", "fly a mission and print IAE, ISE, ITAE, ITSE")
+    s.add_argument("mission", nargs="?", default=DEFAULT_MISSION, help="mission file (.yaml, .plan, .waypoints)")
+    s.add_argument("--controller", choices=CONTROLLERS,
+                   help=f"the law to fly; default: the one the --gains file names, else {DEFAULT_CONTROLLER}")
+    s.add_argument("--gains", metavar="FILE", help="gains YAML (as fc/gains/*.yaml or a campaign's best.yaml); "
+                                                   "default: the FC's own")
+    s.add_argument("--connect", metavar="URL", help="fly an already running flight controller, e.g. "
+                                                    "udpin:127.0.0.1:14550; default: start a pair")
+    s.add_argument("--instance", type=_instance, default=FIRST_FLY_INSTANCE, metavar="I",
+                   help="the pair fly starts takes the first free instance from I up, claimed")
+    s.add_argument("--speedup", type=_speedup, default=0.0, help="simulated time per wall time for the pair fly "
+                                                                 "starts: 0 as fast as possible, 1 real time")
+    s.add_argument("--out", metavar="DIR", help="output folder; default: runs/fly-<controller>-<time>")
+    signing(s, "sign with the passphrase in FILE (and, for the pair fly starts, make its FC require it)")
+    s.set_defaults(func=cmd_fly)
+
+    from gcs.campaign import FIRST_INSTANCE
+    s = command("tune", "PSO tuning campaign (paper section 4): repeated missions on parallel pairs, resumable")
+    s.add_argument("--controller", choices=CONTROLLERS, required=True, help="the law to tune")
+    s.add_argument("--mission", default=DEFAULT_MISSION, metavar="FILE", help="the fitness mission")
+    s.add_argument("--particles", type=_positive_int, default=10, help="swarm size")
+    s.add_argument("--iterations", type=_positive_int, default=50, help="PSO iterations")
+    s.add_argument("--seed", type=int, default=0, help="the swarm's random seed (the result depends only on it)")
+    s.add_argument("--workers", type=_positive_int, help="parallel local pairs; default: one per CPU core")
+    s.add_argument("--instance", type=_instance, default=FIRST_INSTANCE, metavar="I",
+                   help="local pairs take the first free instances from I up, claimed")
+    s.add_argument("--scheduler", metavar="URL", help="fly the trials on a Dask cluster, e.g. tcp://HOST:8786 "
+                                                      "(needs the cluster extra; --workers and --instance are "
+                                                      "then ignored)")
+    s.add_argument("--bounds", metavar="FILE", help="search bounds YAML; default: gcs/bounds/<controller>.yaml")
+    s.add_argument("--inertia", type=float, default=0.6, help="lambda of eq 43")
+    s.add_argument("--cognitive", type=float, default=1.8, help="r1 of eq 43")
+    s.add_argument("--social", type=float, default=1.8, help="r2 of eq 43")
+    s.add_argument("--out", required=True, metavar="DIR", help="the campaign's folder (trials.jsonl, best.yaml, ...)")
+    s.add_argument("--resume", action="store_true", help="continue the campaign in --out")
+    s.set_defaults(func=cmd_tune)
+
+    s = command("report", "compare finished flights or campaigns (Markdown table, overlaid figures)")
+    s.add_argument("runs", nargs="+", metavar="DIR", help="folders of gcs fly (summary.json) or gcs tune (best/)")
+    s.add_argument("--out", default="runs/report", metavar="DIR", help="where report.md and the figures go")
+    s.set_defaults(func=cmd_report)
+
+    s = command("reproduce", "the paper's comparison end to end, or --check the committed rows")
+    s.add_argument("--out", default="runs/reproduce", metavar="DIR", help="where everything goes")
+    s.add_argument("--controllers", default=",".join(CONTROLLERS), help="comma-separated")
+    s.add_argument("--seeds", default="0,1,2,3,4", help="comma-separated PSO seeds")
+    s.add_argument("--workers", type=_positive_int, help="parallel pairs per campaign; default: one per core")
+    s.add_argument("--scheduler", metavar="URL", help="fly the campaigns on a Dask cluster (see tune)")
+    s.add_argument("--particles", type=_positive_int, default=10, help="the paper's 10 (smaller: smoke tests)")
+    s.add_argument("--iterations", type=_positive_int, default=50, help="the paper's 50 (smaller: smoke tests)")
+    s.add_argument("--check", action="store_true", help="only re-fly the committed seed-0 best gains and compare")
+    s.add_argument("--results", default="results", metavar="DIR", help="the committed results")
+    s.set_defaults(func=cmd_reproduce)
+    return p
 
 
 def main(argv=None) -> int:
-    p = argparse.ArgumentParser(prog="python -m gcs", description=__doc__,
-                                formatter_class=argparse.RawDescriptionHelpFormatter)
-    sub = p.add_subparsers(dest="command", required=True)
-    s = sub.add_parser("launch", help="start a simulator + flight controller pair")
-    s.add_argument("--instance", type=int)
-    s.add_argument("--controller", choices=CONTROLLERS, default="smc")
-    s.add_argument("--speedup", type=float, default=1.0, help="1 = real time (default), 0 = as fast as possible")
-    s.add_argument("--start-ned", default="0,3,0", help="initial position N,E,D in m (default: the figure-8 start)")
-    s.add_argument("--log-dir", default="runs/fc")
-    s.add_argument("--signing-key", metavar="FILE",
-                   help="the FC obeys only writes signed with the passphrase in FILE (MAVLink 2 signing)")
-    s.set_defaults(func=cmd_launch)
-    s = sub.add_parser("export", help="write a .plan or .waypoints file")
-    s.add_argument("mission")
-    s.add_argument("--format", choices=["plan", "waypoints"], required=True)
-    s.add_argument("-o", "--output", required=True)
-    s.set_defaults(func=cmd_export)
-    s = sub.add_parser("upload", help="upload a mission")
-    s.add_argument("mission")
-    s.add_argument("--connect", required=True, help="e.g. udpin:127.0.0.1:14550")
-    s.add_argument("--timeout", type=float, default=10.0)
-    s.add_argument("--signing-key", metavar="FILE", help="MAVLink 2 signing with the passphrase in FILE")
-    s.set_defaults(func=cmd_upload)
-    s = sub.add_parser("fly", help="fly a mission and print the indices")
-    s.add_argument("mission")
-    s.add_argument("--controller", choices=CONTROLLERS, default="smc")
-    s.add_argument("--gains", help="gains YAML (as fc/gains/*.yaml or a campaign's best.yaml)")
-    s.add_argument("--connect", help="fly an already running flight controller, e.g. udpin:127.0.0.1:14550")
-    s.add_argument("--speedup", type=float, default=0.0, help="0 = as fast as possible (default), 1 = real time")
-    s.add_argument("--out", help="output folder (default runs/fly-<controller>-<time>)")
-    s.add_argument("--signing-key", metavar="FILE", help="sign with the passphrase in FILE (and, for the pair "
-                                                         "fly starts, make its FC require it)")
-    s.set_defaults(func=cmd_fly)
-    s = sub.add_parser("tune", help="PSO tuning campaign (paper section 4)")
-    s.add_argument("--controller", choices=CONTROLLERS, required=True)
-    s.add_argument("--mission", default="missions/figure8.yaml", help="fitness mission (default the figure-8)")
-    s.add_argument("--particles", type=_positive_int, default=10)
-    s.add_argument("--iterations", type=_positive_int, default=50)
-    s.add_argument("--seed", type=int, default=0)
-    s.add_argument("--workers", type=_positive_int, help="parallel pairs (default: one per CPU core)")
-    s.add_argument("--scheduler", help="fly the trials on a Dask cluster, e.g. tcp://HOST:8786 "
-                                       "(needs the cluster extra; --workers is then ignored)")
-    s.add_argument("--bounds", help="search bounds YAML (default gcs/bounds/<controller>.yaml)")
-    s.add_argument("--inertia", type=float, default=0.6, help="lambda of eq 43 (default 0.6)")
-    s.add_argument("--cognitive", type=float, default=1.8, help="r1 of eq 43 (default 1.8)")
-    s.add_argument("--social", type=float, default=1.8, help="r2 of eq 43 (default 1.8)")
-    s.add_argument("--out", required=True)
-    s.add_argument("--resume", action="store_true", help="continue the campaign in --out")
-    s.set_defaults(func=cmd_tune)
-    s = sub.add_parser("report", help="compare finished flights or campaigns")
-    s.add_argument("runs", nargs="+", help="folders of gcs fly (summary.json) or gcs tune (best/)")
-    s.add_argument("--out", default="runs/report")
-    s.set_defaults(func=cmd_report)
-    s = sub.add_parser("reproduce", help="the paper's comparison end to end, or --check the committed rows")
-    s.add_argument("--out", default="runs/reproduce", help="where everything goes (default runs/reproduce)")
-    s.add_argument("--controllers", default=",".join(CONTROLLERS), help="comma-separated (default all three)")
-    s.add_argument("--seeds", default="0,1,2,3,4", help="comma-separated PSO seeds (default 0,1,2,3,4)")
-    s.add_argument("--workers", type=_positive_int, help="parallel pairs per campaign (default: one per core)")
-    s.add_argument("--scheduler", help="fly the campaigns on a Dask cluster (see tune)")
-    s.add_argument("--particles", type=_positive_int, default=10, help="10, the paper's (smaller: smoke tests)")
-    s.add_argument("--iterations", type=_positive_int, default=50, help="50, the paper's (smaller: smoke tests)")
-    s.add_argument("--check", action="store_true", help="only re-fly the committed seed-0 best gains and compare")
-    s.add_argument("--results", default="results", help="the committed results (default results/)")
-    s.set_defaults(func=cmd_reproduce)
-    args = p.parse_args(argv)
+    """Run one subcommand; every failure is one line on stderr and the exit status of the
+    module docstring (argparse's own usage errors exit 2 too)."""
+    from gcs.link import LinkError
+
+    args = parser().parse_args(argv)
     try:
         return args.func(args)
-    except (ConfigError, RuntimeError) as exc:
+    except ConfigError as exc:
         print(f"gcs: {exc}", file=sys.stderr)
-        return 2
+        return EXIT_USAGE
+    except KeyboardInterrupt:
+        print("gcs: interrupted", file=sys.stderr)
+        return EXIT_INTERRUPTED
+    except (LinkError, RuntimeError) as exc:   # CampaignError too
+        print(f"gcs: {exc}", file=sys.stderr)
+        return EXIT_FAILED
+    except OSError as exc:
+        where = f": {exc.filename}" if exc.filename else ""
+        print(f"gcs: {exc.strerror or exc}{where}", file=sys.stderr)
+        return EXIT_FAILED
 
 
 if __name__ == "__main__":

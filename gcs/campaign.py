@@ -89,18 +89,25 @@ def fitness(summary: dict) -> float:
     return float(iae if summary["completed"] else PENALTY + iae)
 
 
+FIRST_INSTANCE = 100      # local campaign pairs claim their instances from here up (gcs fly: 0, tests: 500)
+
+
 class Worker:
     """One persistent pair and its link; restarted when it dies or hangs."""
 
-    def __init__(self, index: int, controller: str, mission: Mission, log_dir: Path):
+    def __init__(self, index: int, controller: str, mission: Mission, log_dir: Path,
+                 first_instance: int = FIRST_INSTANCE, log=None):
         self.index, self.controller, self.mission, self.log_dir = index, controller, mission, log_dir
+        self.first_instance, self.log = first_instance, log
         self.pair = None
         self.link = None
         self.claim = None
         self.uploaded = False
 
     def start(self) -> None:
-        instance, self.claim = claim_instance(100 + self.index)   # consecutive: one CPU each
+        instance, self.claim = claim_instance(self.first_instance + self.index)   # consecutive: one CPU each
+        if self.log is not None:
+            print(f"tune: worker {self.index} flies on instance {instance}", file=self.log, flush=True)
         self.pair = Pair(instance, self.controller, self.mission.start_ned, 0.0, self.log_dir / f"w{self.index}",
                          sim_args=("--exit-with-parent",), fc_args=("--exit-with-parent",)).start()
         self.link = Link(self.pair.url, timeout_s=20)
@@ -143,9 +150,10 @@ class Worker:
 class LocalPool:
     """Trials on ``workers`` persistent pairs on this machine, one thread per pair."""
 
-    def __init__(self, controller: str, mission: Mission, workers: int, log_dir: Path):
+    def __init__(self, controller: str, mission: Mission, workers: int, log_dir: Path,
+                 first_instance: int = FIRST_INSTANCE, log=None):
         self.log_dir = log_dir
-        self.workers = [Worker(k, controller, mission, log_dir) for k in range(workers)]
+        self.workers = [Worker(k, controller, mission, log_dir, first_instance, log) for k in range(workers)]
 
     def fly(self, trials: list, timeout_s: float, on_result) -> None:
         """Fly ``trials`` [(key, params)], calling ``on_result(key, summary)`` as each lands;
@@ -210,7 +218,7 @@ class TrialLog:
                         with path.open("r+") as f:
                             f.truncate(len(text[:text.rindex(line)].encode()))
                         break
-                    raise CampaignError(f"{path}: line {n}: not a trial record") from None
+                    raise ConfigError(f"{path}: line {n}: not a trial record") from None
         self._f = path.open("a")
         self._lock = threading.Lock()
 
@@ -226,37 +234,53 @@ class TrialLog:
 
 
 class Progress:
+    """The campaign's progress on ``stream``: a bar redrawn in place (``\\r``) after each trial
+    on a terminal; elsewhere (a CI log, a file) one line per finished iteration."""
+
     def __init__(self, total: int, already_done: int, stream=sys.stderr):
         self.total, self.stream, self.t0, self.start = total, stream, time.monotonic(), already_done
+        isatty = getattr(stream, "isatty", None)
+        self.redraw = bool(isatty and isatty())
+        self.drawn = False
 
-    def update(self, done: int, best: float, iteration: int, iterations: int) -> None:
+    def update(self, done: int, best: float, iteration: int, iterations: int, iteration_done: bool = False) -> None:
+        if not (self.redraw or iteration_done):
+            return
         el = time.monotonic() - self.t0
         flown = done - self.start
         rate = flown / el if el > 0 and flown > 0 else 0.0
         eta = (self.total - done) / rate if rate else float("nan")
-        bar = "#" * int(30 * done / self.total)
         eta_s = f"{eta / 60:4.1f} min" if np.isfinite(eta) else "   ?"
-        print(f"\r[{bar:<30}] {done}/{self.total} trials  iteration {iteration}/{iterations}  "
-              f"best {best:.5g}  ETA {eta_s}", end="", file=self.stream, flush=True)
+        text = f"{done}/{self.total} trials  iteration {iteration}/{iterations}  best {best:.5g}  ETA {eta_s}"
+        if self.redraw:
+            bar = "#" * int(30 * done / self.total)
+            print(f"\r[{bar:<30}] {text}", end="", file=self.stream, flush=True)
+            self.drawn = True
+        else:
+            print(text, file=self.stream, flush=True)
 
     def close(self) -> None:
-        print(file=self.stream, flush=True)
+        if self.drawn:
+            print(file=self.stream, flush=True)
 
 
 def run(controller: str, mission: Mission, space: Space, cfg: PSOConfig, out: Path, workers: int = 1,
-        resume: bool = False, trial_timeout_s: float = 120.0, progress=True, pool=None) -> dict:
+        resume: bool = False, trial_timeout_s: float = 120.0, progress=True, pool=None,
+        first_instance: int = FIRST_INSTANCE) -> dict:
     """The campaign; trials fly on ``pool`` (a LocalPool or gcs.cluster.DaskPool), by
-    default on ``workers`` local pairs. The pool only flies: the swarm, the trial log and
-    every decision stay here, so the result does not depend on where trials ran."""
+    default on ``workers`` local pairs claiming instances from ``first_instance`` up. The
+    pool only flies: the swarm, the trial log and every decision stay here, so the result
+    does not depend on where trials ran. A wrong --out/--resume, or a trial log of another
+    campaign, is a ConfigError (the user's input); a campaign that cannot fly, CampaignError."""
     out.mkdir(parents=True, exist_ok=True)
     spec = {"controller": controller, "mission": mission.source, "space": asdict(space), "pso": asdict(cfg),
             "penalty": PENALTY}
     spec_path = out / "campaign.json"
     if spec_path.exists():
         if not resume:
-            raise CampaignError(f"{out} already holds a campaign: pass --resume to continue it, or pick a new --out")
+            raise ConfigError(f"{out} already holds a campaign: pass --resume to continue it, or pick a new --out")
         if json.loads(spec_path.read_text()) != json.loads(json.dumps(spec)):
-            raise CampaignError(f"{out}/campaign.json differs from this campaign's settings: cannot resume it")
+            raise ConfigError(f"{out}/campaign.json differs from this campaign's settings: cannot resume it")
     else:
         spec_path.write_text(json.dumps(spec, indent=2, sort_keys=True) + "\n")
     log = TrialLog(out / "trials.jsonl")
@@ -264,7 +288,8 @@ def run(controller: str, mission: Mission, space: Space, cfg: PSOConfig, out: Pa
     swarm = pso.start()
     total = cfg.particles * cfg.iterations
     bar = Progress(total, len(log.done)) if progress else None
-    pool = pool or LocalPool(controller, mission, workers, out / "fc-logs")
+    pool = pool or LocalPool(controller, mission, workers, out / "fc-logs", first_instance,
+                             log=sys.stderr if progress else None)
     flown = 0
     try:
         for it in range(cfg.iterations):
@@ -272,7 +297,7 @@ def run(controller: str, mission: Mission, space: Space, cfg: PSOConfig, out: Pa
             for j in range(cfg.particles):
                 rec = log.done.get((it, j))
                 if rec is not None and rec["params"] != params[j]:
-                    raise CampaignError(f"{out}/trials.jsonl: trial ({it}, {j}) was flown with other gains: "
+                    raise ConfigError(f"{out}/trials.jsonl: trial ({it}, {j}) was flown with other gains: "
                                         "the log belongs to another campaign")
             todo = [((it, j), params[j]) for j in range(cfg.particles) if (it, j) not in log.done]
 
@@ -285,7 +310,7 @@ def run(controller: str, mission: Mission, space: Space, cfg: PSOConfig, out: Pa
             flown += len(todo)
             pso.tell(swarm, [log.done[(it, j)]["fitness"] for j in range(cfg.particles)])
             if bar:
-                bar.update(len(log.done), swarm.g_fit, it + 1, cfg.iterations)
+                bar.update(len(log.done), swarm.g_fit, it + 1, cfg.iterations, iteration_done=True)
         best_rec = min(log.done.values(), key=lambda r: (r["fitness"], r["iteration"], r["particle"]))
         _fly_best(pool, best_rec, out / "best", trial_timeout_s)
     finally:

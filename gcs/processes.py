@@ -4,6 +4,7 @@ from __future__ import annotations
 import collections
 import fcntl
 import os
+import queue
 import signal
 import socket
 import subprocess
@@ -74,23 +75,59 @@ def claim_instance(start: int = 0) -> tuple[int, int]:
     raise RuntimeError("no free simulator instance: every port pair up to 4000 is taken")
 
 
-class _Tail:
-    """Drains a child's stderr (a full pipe would block the child) and keeps its last lines."""
+ECHO_BACKLOG = 1000   # lines waiting for a slow echo stream before further ones are dropped
 
-    def __init__(self, proc: subprocess.Popen, banner: str, keep: int = 20):
+
+class _Tail:
+    """Drains a child's stderr (a full pipe would block the child) and keeps its last lines;
+    with ``echo`` (a text stream) also copies each line there, prefixed ``prefix`` unless the
+    child already wrote it. The copy goes through a queue and a thread of its own, so a
+    stream that blocks (a terminal paused with Ctrl-S, a pipe nobody reads) holds up only
+    that thread: past ECHO_BACKLOG lines behind, lines are dropped and counted, never the child."""
+
+    def __init__(self, proc: subprocess.Popen, banner: str, keep: int = 20, echo=None, prefix: str = ""):
         self.lines: collections.deque = collections.deque(maxlen=keep)
         self.ready, self.done = threading.Event(), threading.Event()
+        self.dropped = 0
+        self._echo = None
+        if echo is not None:
+            self._echo = queue.Queue(maxsize=ECHO_BACKLOG)
+            threading.Thread(target=self._write, args=(echo, prefix), daemon=True).start()
         threading.Thread(target=self._read, args=(proc.stderr, banner), daemon=True).start()
 
     def _read(self, stream, banner: str) -> None:
         try:
             for line in stream:
-                self.lines.append(line.rstrip())
+                line = line.rstrip()
+                self.lines.append(line)
                 if line.startswith(banner):
                     self.ready.set()
+                if self._echo is not None:
+                    try:
+                        self._echo.put_nowait(line)
+                    except queue.Full:
+                        self.dropped += 1
         finally:
             stream.close()
             self.done.set()
+
+    def _write(self, stream, prefix: str) -> None:
+        while True:
+            line = self._echo.get()
+            try:
+                stream.write((line if line.startswith(prefix) else prefix + line) + "\n")
+                stream.flush()
+            except (OSError, ValueError):   # the stream was closed: stop echoing, keep draining
+                return
+            finally:
+                self._echo.task_done()
+
+    def drain(self, timeout_s: float) -> None:
+        """Wait up to ``timeout_s`` for the child's last lines to reach the echo stream."""
+        end = time.monotonic() + timeout_s
+        self.done.wait(timeout_s)
+        while self._echo is not None and self._echo.unfinished_tasks and time.monotonic() < end:
+            time.sleep(0.01)
 
     def last(self) -> str:
         return self.lines[-1] if self.lines else ""
@@ -108,6 +145,7 @@ class Pair:
     sim_args: tuple = ()
     fc_args: tuple = ()
     cpu: int | None = -1                # -1: cpu_for(instance); None: not pinned
+    echo: object = None                 # a text stream: each child's stderr lines copied there as they come
     procs: list = field(default_factory=list)
     stderr: list = field(default_factory=list)
 
@@ -126,11 +164,11 @@ class Pair:
                "--speedup", str(self.speedup), *pin, *self.sim_args]
         fc = [sys.executable, "-m", "fc", "--instance", str(self.instance), "--controller", self.controller,
               "--log-dir", str(self.log_dir), *pin, *self.fc_args]
-        for cmd, banner in ((sim, "sitl: instance"), (fc, "fc: instance")):
+        for cmd, prefix in ((sim, "sitl: "), (fc, "fc: ")):
             proc = subprocess.Popen(cmd, stdout=subprocess.DEVNULL, stderr=subprocess.PIPE, text=True,
                                     env=env, start_new_session=True)
             self.procs.append(proc)
-            self.stderr.append(_Tail(proc, banner))
+            self.stderr.append(_Tail(proc, prefix + "instance", echo=self.echo, prefix=prefix))
         deadline = time.monotonic() + ready_timeout_s
         for proc, tail in zip(self.procs, self.stderr):
             while not tail.ready.wait(0.05):
@@ -157,7 +195,7 @@ class Pair:
                 p.kill()
                 p.wait()
         for t in self.stderr:
-            t.done.wait(1.0)
+            t.drain(1.0)
         self.procs.clear()
         self.stderr.clear()
 
