@@ -229,8 +229,11 @@ def cmd_fly(args) -> int:
         finally:
             link.close()
     else:
+        def started(instance: int) -> None:
+            print(f"flying {mission.source} with {controller} on instance {instance}", flush=True)
         summary, data = fly.fly_on_new_pair(mission, controller, gains, out / "fc-logs", args.speedup,
-                                            signing_key_file=args.signing_key, first_instance=args.instance)
+                                            signing_key_file=args.signing_key, first_instance=args.instance,
+                                            on_start=started)
     fly.write_outputs(out, summary, data)
     print(f"{controller}: {summary['outcome'].lower().replace('_', ' ')}, {summary['flight_time_s']:.2f} s "
           f"of flight in {summary['wall_time_s']:.2f} s of wall time")

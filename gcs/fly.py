@@ -67,17 +67,21 @@ def fly(link: Link, mission: Mission, controller: str, gains: dict | None = None
 
 
 def fly_on_new_pair(mission: Mission, controller: str, gains: dict | None, log_dir: Path, speedup: float = 0.0,
-                    sim_args: tuple = (), signing_key_file: str | None = None, first_instance: int = 0):
+                    sim_args: tuple = (), signing_key_file: str | None = None, first_instance: int = 0,
+                    on_start=None):
     """Start a pair on the first free instance from ``first_instance`` up, claimed as
     gcs.processes.claim_instance claims one (``sim_args`` for the simulator, e.g. a --vehicle;
     ``signing_key_file``: the FC requires MAVLink 2 signing with that key and the link signs),
-    fly ``mission`` once, stop the pair; returns fly()'s (summary, log array)."""
+    fly ``mission`` once, stop the pair; returns fly()'s (summary, log array). ``on_start``
+    is called with the instance once the pair is up."""
     key = signing.read_key(signing_key_file) if signing_key_file else None
     fc_args = ("--signing-key", str(signing_key_file)) if signing_key_file else ()
     instance, claim = claim_instance(first_instance)
     try:
         with Pair(instance, controller, mission.start_ned, speedup, log_dir, sim_args=sim_args,
                   fc_args=fc_args) as pair:
+            if on_start is not None:
+                on_start(instance)
             link = Link(pair.url, timeout_s=20, signing_key=key)
             try:
                 return fly(link, mission, controller, gains)

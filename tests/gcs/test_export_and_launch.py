@@ -4,15 +4,19 @@ says (QGC plan JSON with the items; QGC WPL 110 with the home line first) and ca
 items the README describes — NAV_TAKEOFF, DO_CHANGE_SPEED, 64 NAV_WAYPOINTs of
 x = 3 cos s, y = 1.5 sin 2s at 2 m, NAV_LAND at the start — at coordinates computed here
 from that formula, along a path as long as the README says; and WHEN ``launch`` is given
---controller and --speedup THEN it prints where ground stations connect and the pair it
-starts flies that law, paced to that multiple of real time."""
+--controller and --speedup THEN it prints each client's connect string for its instance
+(MAVSDK's connects MAVSDK), copies the FC's own lines (armed, flight started and ended) to
+its stderr as they come, and the pair it starts flies that law, paced to that multiple of
+real time."""
 from __future__ import annotations
 
 import json
 import math
+import re
 import signal
 import subprocess
 import sys
+import threading
 import time
 
 import pytest
@@ -124,9 +128,19 @@ def launched(tmp_path_factory):
         proc = subprocess.Popen([sys.executable, "-m", "gcs", "launch", "--instance", str(instance), "--controller",
                                  "pid", "--speedup", f"{SPEEDUP:g}", "--log-dir", str(logs)],
                                 stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True)
+        err: list = []    # (monotonic time, line) of launch's stderr as it comes
+
+        def read_stderr():
+            for line in proc.stderr:
+                err.append((time.monotonic(), line.rstrip("\n")))
+        reader = threading.Thread(target=read_stderr, daemon=True)
+        reader.start()
         link = None
         try:
-            banner = [proc.stdout.readline() for _ in range(6)]
+            banner = []
+            while not banner or "Ctrl-C stops both" not in banner[-1]:
+                banner.append(proc.stdout.readline())
+                assert banner[-1], f"launch ended its banner early: {banner}"
             link = Link(f"udpin:127.0.0.1:{ports(instance)[1]}", timeout_s=20)
             ctrl_type = link.params()["CTRL_TYPE"]
             link.wait_ready()
@@ -138,22 +152,74 @@ def launched(tmp_path_factory):
             link.require(mav.MAV_CMD_MISSION_START, what="mission start")
             rep = link.wait_report(60)
             wall = time.monotonic() - t0
+            reported_at = time.monotonic()
+            texts = list(link.texts)
+            link.close()          # the port is free for the next ground station (MAVSDK below)
+            link = None
             yield {"instance": instance, "banner": banner, "ctrl_type": ctrl_type, "rep": rep, "wall": wall,
-                   "texts": list(link.texts), "log": flightlog.read(rep.log_path)[1]}
+                   "texts": texts, "log": flightlog.read(rep.log_path)[1], "stderr": err,
+                   "started_at": t0, "reported_at": reported_at}
         finally:
             if link is not None:
                 link.close()
             proc.send_signal(signal.SIGINT)
-            proc.communicate(timeout=20)
+            proc.wait(timeout=20)
+            reader.join(5)
 
 
 def test_launch_prints_where_ground_stations_connect(launched):
     sim_port, gcs_port, fc_port = ports(launched["instance"])
+    assert gcs_port == 14550 + 10 * launched["instance"] and fc_port == 18570 + 10 * launched["instance"]
     banner = launched["banner"]
     assert banner[0].startswith(f"instance {launched['instance']}: simulator udp 127.0.0.1:{sim_port}")
+    assert "2x real time" in banner[0]
     assert f"sends to udp 127.0.0.1:{gcs_port} and answers on udp port {fc_port}" in banner[1]
-    assert f"mavproxy.py --master=udpin:127.0.0.1:{gcs_port}" in banner[3]
-    assert f"udpin://0.0.0.0:{gcs_port}" in banner[4]
+    by_client = {line.split(":", 1)[0].strip(): line.split(":", 1)[1].strip() for line in banner[2:6]}
+    assert list(by_client) == ["QGroundControl", "MAVProxy", "MAVSDK", "pymavlink"]
+    assert f"Comm Links > Add, type UDP, port {gcs_port}" in by_client["QGroundControl"]   # not 14550: instance > 0
+    assert by_client["MAVProxy"] == f"mavproxy.py --master=udpin:127.0.0.1:{gcs_port}"
+    assert by_client["MAVSDK"] == f'add_any_connection("udpin://0.0.0.0:{gcs_port}")'
+    assert by_client["pymavlink"] == f'mavutil.mavlink_connection("udpin:127.0.0.1:{gcs_port}")'
+
+
+@pytest.mark.parametrize("instance, port, qgc", [
+    (0, 14550, "nothing to do: its default UDP link listens on 14550"),
+    (3, 14580, "its default link listens on 14550, not 14580: Application Settings > Comm Links > Add, type UDP, "
+               "port 14580, then Connect"),
+])
+def test_the_qgroundcontrol_line_says_whether_its_default_link_is_enough(instance, port, qgc):
+    from gcs.__main__ import connect_lines
+
+    lines = connect_lines(instance)
+    assert lines[0] == f"  QGroundControl: {qgc}"
+    assert f"udpin:127.0.0.1:{port}" in lines[1] and f"udpin://0.0.0.0:{port}" in lines[2]
+
+
+def test_launch_copies_the_flight_controllers_own_lines_to_its_stderr_as_they_come(launched):
+    err = launched["stderr"]
+    lines = [line for _, line in err]
+    assert any(re.fullmatch(rf"fc: instance {launched['instance']}, pid, .*", line) for line in lines), lines
+    assert any(line.startswith(f"sitl: instance {launched['instance']} ") for line in lines), lines
+    at = {line: t for t, line in err}
+    started, ended = "fc: flight 1 started: pid, mission", "fc: flight 1 ended: landed at the end of the mission"
+    assert "fc: armed" in at and started in at and ended in at, lines
+    assert at["fc: armed"] <= at[started] < at[ended]
+    # as they come: the start is on stderr while the flight (3.7 s of wall time) still runs
+    assert at[started] < launched["started_at"] + 1.0 < launched["reported_at"]
+
+
+def test_the_mavsdk_string_launch_prints_connects_mavsdk(launched):
+    from mavsdk import ComponentType, Configuration, Mavsdk
+
+    url = re.search(r'add_any_connection\("([^"]+)"\)', "".join(launched["banner"])).group(1)
+    sdk = Mavsdk(Configuration.create_with_component_type(ComponentType.GROUND_STATION))
+    try:
+        sdk.add_any_connection(url)
+        system = sdk.first_autopilot(20.0)
+        assert system is not None and system.get_system_id() == 1
+        del system
+    finally:
+        sdk.destroy()
 
 
 def test_launch_controller_is_the_law_the_pair_flies(launched):

@@ -54,3 +54,53 @@ def test_a_cpu_this_machine_lacks_is_refused_in_one_line(module, instance):
                        text=True, timeout=120)
     assert r.returncode == 2 and "--cpu 4096 is not one of this machine's CPUs" in r.stderr
     assert r.stderr.count("\n") == 1
+
+
+def child(*lines: str, n: int = 0) -> subprocess.Popen:
+    """A child that writes ``lines`` and then ``n`` numbered lines to stderr, then exits."""
+    code = f"import sys\nfor s in {list(lines)!r}: print(s, file=sys.stderr)\nfor i in range({n}): print('line', i, file=sys.stderr)"
+    return subprocess.Popen([sys.executable, "-c", code], stdout=subprocess.DEVNULL, stderr=subprocess.PIPE, text=True)
+
+
+def test_a_childs_lines_are_echoed_with_its_prefix_unless_it_wrote_it():
+    import io
+
+    from gcs.processes import _Tail
+
+    out = io.StringIO()
+    proc = child("fc: instance 7, smc", "fc: armed", "Traceback (most recent call last):")
+    tail = _Tail(proc, "fc: instance", echo=out, prefix="fc: ")
+    assert proc.wait(timeout=30) == 0
+    tail.drain(5.0)
+    assert tail.ready.is_set()
+    assert out.getvalue() == "fc: instance 7, smc\nfc: armed\nfc: Traceback (most recent call last):\n"
+
+
+def test_an_echo_stream_that_blocks_never_blocks_the_child():
+    """A terminal paused with Ctrl-S, a pipe nobody reads: the echo's write never returns.
+    The child still writes all 5,000 lines and exits; the tail keeps the last ones; what did
+    not fit the backlog is counted as dropped: 5,000 = dropped + the lines queued, the one
+    held by the blocked write included (none was written)."""
+    import threading
+
+    from gcs.processes import ECHO_BACKLOG, _Tail
+
+    release = threading.Event()
+
+    class Stuck:
+        def write(self, text):
+            release.wait()
+
+        def flush(self):
+            pass
+
+    proc = child(n=5000)
+    tail = _Tail(proc, "never", echo=Stuck(), prefix="x: ")
+    try:
+        assert proc.wait(timeout=30) == 0
+        assert tail.done.wait(10)
+        assert tail.lines[-1] == "line 4999"
+        assert tail._echo.qsize() >= ECHO_BACKLOG - 1 and tail.dropped >= 5000 - ECHO_BACKLOG - 1
+        assert tail.dropped + tail._echo.unfinished_tasks == 5000
+    finally:
+        release.set()
