@@ -157,6 +157,57 @@ PROMISES = {
         "tests/gcs/test_hung_pair.py::test_a_hung_flight_controller_is_replaced_and_its_trial_reflown_with_the_same_result"],
     "a worker running other code refuses the trial": [
         "tests/gcs/test_cluster.py::test_a_worker_running_other_code_refuses_the_trial_and_nothing_flies"],
+    # the ground-station CLI: launch's banner and echo, instances, defaults, exit statuses
+    "It prints the exact connect string of each client for its instance": [
+        "tests/gcs/test_export_and_launch.py::test_launch_prints_where_ground_stations_connect",
+        "tests/gcs/test_export_and_launch.py::test_the_qgroundcontrol_line_says_whether_its_default_link_is_enough",
+        "tests/gcs/test_export_and_launch.py::test_the_mavsdk_string_launch_prints_connects_mavsdk"],
+    "copies the flight controller's and the simulator's own lines": [
+        "tests/gcs/test_export_and_launch.py::test_launch_copies_the_flight_controllers_own_lines_to_its_stderr_as_they_come",
+        "tests/gcs/test_processes.py::test_a_childs_lines_are_echoed_with_its_prefix_unless_it_wrote_it"],
+    "a stderr that blocks never\n  holds up the two processes": [
+        "tests/gcs/test_processes.py::test_an_echo_stream_that_blocks_never_blocks_the_child"],
+    "The pairs `fly` and `tune` start take the first free instances from\n  `--instance` up": [
+        "tests/gcs/test_cli_conventions.py::test_fly_claims_the_first_free_instance_from_its_instance_flag",
+        "tests/gcs/test_cli_conventions.py::test_tune_from_any_directory_prints_a_line_per_iteration_off_a_terminal"],
+    "`python -m gcs fly` and `python -m gcs tune` find it outside the checkout": [
+        "tests/gcs/test_cli_conventions.py::test_fly_from_any_directory_flies_the_figure8_with_the_law_the_gains_file_names",
+        "tests/gcs/test_cli_conventions.py::test_tune_from_any_directory_prints_a_line_per_iteration_off_a_terminal"],
+    "a file naming another law than `--controller` is refused in one line": [
+        "tests/gcs/test_cli_conventions.py::test_fly_from_any_directory_flies_the_figure8_with_the_law_the_gains_file_names",
+        "tests/gcs/test_cli_conventions.py::test_a_gains_file_for_another_law_than_controller_is_refused_in_one_line"],
+    "anywhere else (a CI log, a file) one line per iteration": [
+        "tests/gcs/test_cli_conventions.py::test_tune_from_any_directory_prints_a_line_per_iteration_off_a_terminal",
+        "tests/gcs/test_cli_conventions.py::test_the_progress_bar_redraws_in_place_on_a_terminal"],
+    "and COMMAND --help: every option, with its default": [
+        "tests/gcs/test_cli_conventions.py::test_version_is_the_projects_version",
+        "tests/gcs/test_cli_conventions.py::test_every_option_has_help_and_shows_its_default"],
+    "**Exit status**, the same for every subcommand": [
+        "tests/gcs/test_cli_conventions.py::test_a_port_in_use_is_one_line_and_status_1",
+        "tests/gcs/test_cli_conventions.py::test_bad_usage_is_status_2",
+        "tests/gcs/test_cli_conventions.py::test_a_campaign_folder_without_resume_is_status_2",
+        "tests/gcs/test_cli_conventions.py::test_ctrl_c_during_a_flight_is_status_130_and_stops_the_pair",
+        "tests/gcs/test_cli.py::test_bad_inputs_get_one_line_and_status_2",
+        "tests/gcs/test_launch.py::test_launch_serves_a_ground_station_and_ctrl_c_stops_everything"],
+    "`--speedup 1` paces simulated time to the wall clock": [
+        "tests/sitl/test_lockstep_udp.py::test_speedup_one_paces_to_wall_clock_without_changing_bits",
+        "tests/gcs/test_launch_pacing.py::test_each_flight_after_an_idle_pair_takes_its_own_duration_over_the_speedup"],
+    # connecting a ground station: the README's recipes with the real clients
+    "on instance 3, `QGroundControl: its default link listens on 14550, not 14580:": [
+        "tests/gcs/test_export_and_launch.py::test_the_qgroundcontrol_line_says_whether_its_default_link_is_enough"],
+    "wp load f8.waypoints": [
+        "tests/gcs/test_ground_station_recipes.py::test_mavproxy_wp_load_uploads_the_exported_waypoints_file"],
+    "param show NAME, param set NAME VALUE": [
+        "tests/gcs/test_ground_station_recipes.py::test_mavproxy_shows_and_sets_a_parameter_arms_and_long_mission_start_flies_the_mission"],
+    "or `long DO_SET_MODE 1 4 4` (AUTO.MISSION) before `arm throttle`": [
+        "tests/gcs/test_ground_station_recipes.py::test_mavproxy_do_set_mode_1_4_4_then_arm_starts_the_mission"],
+    "**MAVProxy's `mode MISSION` and `mode LOITER` fail for\nevery PX4 vehicle**": [
+        "tests/gcs/test_ground_station_recipes.py::test_mavproxy_mode_by_name_fails_for_a_px4_vehicle_and_sends_nothing"],
+    'sdk.add_any_connection("udpin://0.0.0.0:14550")': [
+        "tests/gcs/test_ground_station_recipes.py::test_the_readme_mavsdk_snippet_uploads_the_exported_plan_and_flies_it",
+        "tests/gcs/test_export_and_launch.py::test_the_mavsdk_string_launch_prints_connects_mavsdk"],
+    'fc.set_mode("MISSION")': [
+        "tests/gcs/test_ground_station_recipes.py::test_the_readme_pymavlink_snippet_flies_an_uploaded_mission"],
     "is refused with one line naming the file and the\n  key, exit status 2": [
         "tests/quadlib/test_bad_files.py::test_plan_corpus",
         "tests/quadlib/test_bad_files.py::test_a_binary_file_on_the_command_line_gets_one_line_and_status_2"],
