@@ -31,7 +31,6 @@ from quadlib.params import CONTROLLERS
 PACKAGE_DIR = Path(__file__).resolve().parent
 DEFAULT_MISSION = "missions/figure8.yaml"     # shipped in the package too (gcs/missions/)
 DEFAULT_CONTROLLER = "smc"
-FIRST_FLY_INSTANCE = 0                        # tune's local pairs: gcs.campaign.FIRST_INSTANCE (100)
 
 EXIT_OK, EXIT_FAILED, EXIT_USAGE, EXIT_INTERRUPTED = 0, 1, 2, 130
 
@@ -154,11 +153,11 @@ def connect_lines(instance: int) -> list[str]:
 
 
 def cmd_launch(args) -> int:
-    from gcs.processes import Pair, claim_instance, ports
+    from gcs.processes import FIRST_FLY_INSTANCE, Pair, claim_instance, ports
 
     claim = None
     if args.instance is None:
-        instance, claim = claim_instance(0)
+        instance, claim = claim_instance(FIRST_FLY_INSTANCE)
     else:
         instance = args.instance   # exactly this one: a busy instance is refused by the FC itself
     signed = ("--signing-key", args.signing_key) if _key(args) else ()
@@ -341,6 +340,8 @@ class _Help(argparse.RawDescriptionHelpFormatter, argparse.ArgumentDefaultsHelpF
 
 
 def parser() -> argparse.ArgumentParser:
+    from gcs.processes import FIRST_CAMPAIGN_INSTANCE, FIRST_FLY_INSTANCE
+
     p = argparse.ArgumentParser(prog="python -m gcs", description=__doc__, formatter_class=_Help)
     p.add_argument("--version", action="version", version=f"quadtune {_version()}",
                    help="print the installed quadtune version and exit")
@@ -394,7 +395,6 @@ def parser() -> argparse.ArgumentParser:
     signing(s, "sign with the passphrase in FILE (and, for the pair fly starts, make its FC require it)")
     s.set_defaults(func=cmd_fly)
 
-    from gcs.campaign import FIRST_INSTANCE
     s = command("tune", "PSO tuning campaign (paper section 4): repeated missions on parallel pairs, resumable")
     s.add_argument("--controller", choices=CONTROLLERS, required=True, help="the law to tune")
     s.add_argument("--mission", default=DEFAULT_MISSION, metavar="FILE", help="the fitness mission")
@@ -402,7 +402,7 @@ def parser() -> argparse.ArgumentParser:
     s.add_argument("--iterations", type=_positive_int, default=50, help="PSO iterations")
     s.add_argument("--seed", type=int, default=0, help="the swarm's random seed (the result depends only on it)")
     s.add_argument("--workers", type=_positive_int, help="parallel local pairs; default: one per CPU core")
-    s.add_argument("--instance", type=_instance, default=FIRST_INSTANCE, metavar="I",
+    s.add_argument("--instance", type=_instance, default=FIRST_CAMPAIGN_INSTANCE, metavar="I",
                    help="local pairs take the first free instances from I up, claimed")
     s.add_argument("--scheduler", metavar="URL", help="fly the trials on a Dask cluster, e.g. tcp://HOST:8786 "
                                                       "(needs the cluster extra; --workers and --instance are "
@@ -437,8 +437,6 @@ def parser() -> argparse.ArgumentParser:
 def main(argv=None) -> int:
     """Run one subcommand; every failure is one line on stderr and the exit status of the
     module docstring (argparse's own usage errors exit 2 too)."""
-    from gcs.link import LinkError
-
     args = parser().parse_args(argv)
     try:
         return args.func(args)
@@ -448,7 +446,7 @@ def main(argv=None) -> int:
     except KeyboardInterrupt:
         print("gcs: interrupted", file=sys.stderr)
         return EXIT_INTERRUPTED
-    except (LinkError, RuntimeError) as exc:   # CampaignError too
+    except RuntimeError as exc:   # gcs.link.LinkError, gcs.campaign.CampaignError, a pair that would not start
         print(f"gcs: {exc}", file=sys.stderr)
         return EXIT_FAILED
     except OSError as exc:

@@ -26,7 +26,7 @@ import yaml
 from gcs import fly as flying
 from gcs.link import Link, LinkError
 from gcs.missionfile import Mission
-from gcs.processes import Pair, claim_instance
+from gcs.processes import FIRST_CAMPAIGN_INSTANCE, Pair, claim_instance
 from gcs.pso import PSO, PSOConfig
 from quadlib import flightlog
 from quadlib.config import ConfigError, load_yaml_mapping, number
@@ -89,7 +89,7 @@ def fitness(summary: dict) -> float:
     return float(iae if summary["completed"] else PENALTY + iae)
 
 
-FIRST_INSTANCE = 100      # local campaign pairs claim their instances from here up (gcs fly: 0, tests: 500)
+FIRST_INSTANCE = FIRST_CAMPAIGN_INSTANCE   # local campaign pairs claim their instances from here up
 
 
 class Worker:

@@ -9,7 +9,7 @@ from pathlib import Path
 
 from gcs.link import Link, LinkError
 from gcs.missionfile import Mission
-from gcs.processes import Pair, claim_instance
+from gcs.processes import FIRST_FLY_INSTANCE, Pair, claim_instance
 from quadlib import flightlog, signing
 from quadlib import mission as M
 from quadlib.indices import INDEX_NAMES
@@ -67,8 +67,8 @@ def fly(link: Link, mission: Mission, controller: str, gains: dict | None = None
 
 
 def fly_on_new_pair(mission: Mission, controller: str, gains: dict | None, log_dir: Path, speedup: float = 0.0,
-                    sim_args: tuple = (), signing_key_file: str | None = None, first_instance: int = 0,
-                    on_start=None):
+                    sim_args: tuple = (), signing_key_file: str | None = None,
+                    first_instance: int = FIRST_FLY_INSTANCE, on_start=None):
     """Start a pair on the first free instance from ``first_instance`` up, claimed as
     gcs.processes.claim_instance claims one (``sim_args`` for the simulator, e.g. a --vehicle;
     ``signing_key_file``: the FC requires MAVLink 2 signing with that key and the link signs),

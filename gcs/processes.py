@@ -18,6 +18,11 @@ from pathlib import Path
 from quadlib.simlink import fc_port, gcs_port, sim_port
 
 MAX_INSTANCE = 4000
+# where each kind of pair claims its instances from (the first free one from here up):
+# `gcs launch` and `gcs fly` 0, a local campaign's workers 100 (gcs.campaign), the tests 500
+# (tests/pairs.py), the bench 300 (harness/bench.py); each has --instance to choose another
+FIRST_FLY_INSTANCE = 0
+FIRST_CAMPAIGN_INSTANCE = 100
 READY_TIMEOUT_S = 300.0
 
 

@@ -25,7 +25,8 @@ PID_BEST = ROOT / "results" / "campaigns" / "pid-seed0" / "best.yaml"
 
 
 def gcs(*args, cwd, timeout=300):
-    return subprocess.run([sys.executable, "-m", "gcs", *args], capture_output=True, text=True, timeout=timeout, cwd=cwd)
+    return subprocess.run([sys.executable, "-m", "gcs", *args], capture_output=True, text=True, timeout=timeout,
+                          cwd=cwd)
 
 
 def test_version_is_the_projects_version(tmp_path):
@@ -143,7 +144,8 @@ def test_a_campaign_folder_without_resume_is_status_2(tmp_path):
     (tmp_path / "c").mkdir()
     (tmp_path / "c" / "campaign.json").write_text("{}\n")
     r = gcs("tune", "--controller", "pid", "--out", "c", cwd=tmp_path, timeout=60)
-    assert r.returncode == 2 and r.stderr == f"gcs: c already holds a campaign: pass --resume to continue it, or pick a new --out\n"
+    assert r.returncode == 2
+    assert r.stderr == "gcs: c already holds a campaign: pass --resume to continue it, or pick a new --out\n"
 
 
 def test_ctrl_c_during_a_flight_is_status_130_and_stops_the_pair(tmp_path, instance):

@@ -69,7 +69,8 @@ def test_mavproxy_shows_and_sets_a_parameter_arms_and_long_mission_start_flies_t
             link.close()
     assert re.search(r"MIS_CRUISE_SPD\s+1\.0\b", out) and re.search(r"MIS_CRUISE_SPD\s+1\.5\b", out), out
     assert cruise == 1.5
-    assert "Got COMMAND_ACK: COMPONENT_ARM_DISARM: ACCEPTED" in out and "Got COMMAND_ACK: MISSION_START: ACCEPTED" in out
+    assert "Got COMMAND_ACK: COMPONENT_ARM_DISARM: ACCEPTED" in out
+    assert "Got COMMAND_ACK: MISSION_START: ACCEPTED" in out
     assert "AP: flight 1 started: smc, mission" in out and LANDED in out, out
     assert outcome(tmp_path / "logs", instance) == "COMPLETED"
 
@@ -111,7 +112,8 @@ def test_the_readme_mavsdk_snippet_uploads_the_exported_plan_and_flies_it(tmp_pa
     mavsdk_code = snippets()[0]
     assert 'add_any_connection("udpin://0.0.0.0:14550")' in mavsdk_code
     gcs("export", str(FIGURE8), "--format", "plan", "-o", str(tmp_path / "f8.plan"))
-    with pair(instance, tmp_path / "logs", connect=False):
+    with pair(instance, tmp_path / "logs") as (link, _, _):
+        link.close()           # it was ready (the FC hears its simulator), as after `gcs launch`
         r = run_snippet(mavsdk_code, gcs_port(instance), tmp_path)
     assert r.returncode == 0, r.stderr[-2000:]
     assert outcome(tmp_path / "logs", instance) == "COMPLETED"

@@ -58,7 +58,8 @@ def test_a_cpu_this_machine_lacks_is_refused_in_one_line(module, instance):
 
 def child(*lines: str, n: int = 0) -> subprocess.Popen:
     """A child that writes ``lines`` and then ``n`` numbered lines to stderr, then exits."""
-    code = f"import sys\nfor s in {list(lines)!r}: print(s, file=sys.stderr)\nfor i in range({n}): print('line', i, file=sys.stderr)"
+    code = (f"import sys\nfor s in {list(lines)!r}: print(s, file=sys.stderr)\n"
+            f"for i in range({n}): print('line', i, file=sys.stderr)")
     return subprocess.Popen([sys.executable, "-c", code], stdout=subprocess.DEVNULL, stderr=subprocess.PIPE, text=True)
 
 
