@@ -169,11 +169,14 @@ class Pair:
                "--speedup", str(self.speedup), *pin, *self.sim_args]
         fc = [sys.executable, "-m", "fc", "--instance", str(self.instance), "--controller", self.controller,
               "--log-dir", str(self.log_dir), *pin, *self.fc_args]
-        for cmd, prefix in ((sim, "sitl: "), (fc, "fc: ")):
+        # each one's listening line (sitl/__main__.py, fc/__main__.py); a refusal such as
+        # "fc: instance 3: cannot listen on ..." starts alike and must not count as ready
+        for cmd, prefix, banner in ((sim, "sitl: ", f"sitl: instance {self.instance} on "),
+                                    (fc, "fc: ", f"fc: instance {self.instance}, ")):
             proc = subprocess.Popen(cmd, stdout=subprocess.DEVNULL, stderr=subprocess.PIPE, text=True,
                                     env=env, start_new_session=True)
             self.procs.append(proc)
-            self.stderr.append(_Tail(proc, prefix + "instance", echo=self.echo, prefix=prefix))
+            self.stderr.append(_Tail(proc, banner, echo=self.echo, prefix=prefix))
         deadline = time.monotonic() + ready_timeout_s
         for proc, tail in zip(self.procs, self.stderr):
             while not tail.ready.wait(0.05):

@@ -184,6 +184,7 @@ PROMISES = {
         "tests/gcs/test_cli_conventions.py::test_every_option_has_help_and_shows_its_default"],
     "**Exit status**, the same for every subcommand": [
         "tests/gcs/test_cli_conventions.py::test_a_port_in_use_is_one_line_and_status_1",
+        "tests/gcs/test_cli_conventions.py::test_launch_on_a_busy_instance_prints_no_banner_and_exits_1_with_the_fcs_reason",
         "tests/gcs/test_cli_conventions.py::test_bad_usage_is_status_2",
         "tests/gcs/test_cli_conventions.py::test_a_campaign_folder_without_resume_is_status_2",
         "tests/gcs/test_cli_conventions.py::test_ctrl_c_during_a_flight_is_status_130_and_stops_the_pair",

@@ -161,3 +161,15 @@ def test_ctrl_c_during_a_flight_is_status_130_and_stops_the_pair(tmp_path, insta
     assert not (tmp_path / "run" / "summary.json").exists()
     from gcs.processes import _free
     assert all(_free(p) for p in ports(int(used.group(1))))
+
+
+def test_launch_on_a_busy_instance_prints_no_banner_and_exits_1_with_the_fcs_reason(tmp_path, instance):
+    """The FC's refusal ("fc: instance I: cannot listen ...") starts like its listening line
+    ("fc: instance I, smc, ..."): launch must not take it for ready and print a banner."""
+    fc_port = ports(instance)[2]
+    with socket.socket(socket.AF_INET, socket.SOCK_DGRAM) as s:
+        s.bind(("127.0.0.1", fc_port))
+        r = gcs("launch", "--instance", str(instance), "--log-dir", "logs", cwd=tmp_path, timeout=120)
+    assert r.returncode == 1 and r.stdout == ""
+    assert r.stderr.splitlines()[-1] == (f"gcs: fc: instance {instance}: cannot listen on udp 127.0.0.1:{fc_port} "
+                                         "(Address already in use): is another flight controller running on it?")
