@@ -122,11 +122,14 @@ def _link(url: str, timeout_s: float, key):
     LinkError in one line, not a traceback."""
     from gcs.link import Link, LinkError
 
+    import errno
+
     try:
         return Link(url, timeout_s=timeout_s, signing_key=key)
     except OSError as exc:
-        raise LinkError(f"cannot open {url}: {exc.strerror or exc} (is another ground station or gcs "
-                        "listening on that port?)") from None
+        hint = (" (is another ground station or gcs listening on that port?)" if exc.errno == errno.EADDRINUSE
+                else "")
+        raise LinkError(f"cannot open {url}: {exc.strerror or exc}{hint}") from None
 
 
 def _key(args):
