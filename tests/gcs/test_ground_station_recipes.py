@@ -48,8 +48,8 @@ def test_mavproxy_wp_load_uploads_the_exported_waypoints_file(tmp_path, instance
             link.close()
     assert "Got MISSION_ACK: TYPE_MISSION: ACCEPTED" in out, out
     want = load(FIGURE8).items
-    # today MAVProxy also sends the file's home line as item 0 (README: until it is handled)
-    assert len(held) in (len(want), len(want) + 1)
+    # MAVProxy also sends the file's home line, as item 0: the FC keeps it (and does not fly it)
+    assert len(held) == len(want) + 1 and held[0].command == 16 and held[0].frame == 0
     assert [i.command for i in held[-len(want):]] == [i.command for i in want]
     for got, it in zip(held[-len(want):], want):
         assert got.x == pytest.approx(it.x, abs=1) and got.y == pytest.approx(it.y, abs=1) and got.z == it.z
