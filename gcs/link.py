@@ -238,7 +238,11 @@ class Link:
         self.texts.clear()
         self.wait_ready()
         self.require(mav.MAV_CMD_COMPONENT_ARM_DISARM, 1, what="arming")
-        self.require(mav.MAV_CMD_MISSION_START, 0, 0, what="mission start")
+        try:
+            self.require(mav.MAV_CMD_MISSION_START, 0, 0, what="mission start")
+        except LinkError:   # armed with nothing to fly: disarm, or the next reset is refused until auto-disarm
+            self.command(mav.MAV_CMD_COMPONENT_ARM_DISARM, 0)
+            raise
         return self.wait_report(timeout_s)
 
     def wait_report(self, timeout_s: float) -> FlightReport:

@@ -110,18 +110,13 @@ def test_mission_clear_all_empties_the_mission(gcs):
     assert ack.type == mav.MAV_MISSION_ACCEPTED
     assert gcs.download() == []
     cur = gcs.request(mav.MAVLINK_MSG_ID_MISSION_CURRENT, "MISSION_CURRENT")
-<<<<<<< HEAD
-    assert cur.total == 0 and cur.mission_state == mav.MISSION_STATE_NO_MISSION
+    assert cur.total == 0xFFFF and cur.mission_state == mav.MISSION_STATE_NO_MISSION   # UINT16_MAX: none (MAVLink)
     # nothing to fly: arming in MISSION mode is refused (PX4 checks the mission when it starts)
     assert gcs.command_long(mav.MAV_CMD_DO_SET_MODE, mav.MAV_MODE_FLAG_CUSTOM_MODE_ENABLED, 4, 4) == mav.MAV_RESULT_ACCEPTED
     try:
         assert gcs.command_long(mav.MAV_CMD_COMPONENT_ARM_DISARM, 1) == mav.MAV_RESULT_DENIED
     finally:   # back to HOLD for the tests after
         gcs.command_long(mav.MAV_CMD_DO_SET_MODE, mav.MAV_MODE_FLAG_CUSTOM_MODE_ENABLED, 4, 3)
-=======
-    assert cur.total == 0xFFFF and cur.mission_state == mav.MISSION_STATE_NO_MISSION   # UINT16_MAX: none (MAVLink)
-    assert gcs.command_long(mav.MAV_CMD_COMPONENT_ARM_DISARM, 1) == mav.MAV_RESULT_DENIED   # nothing to fly
->>>>>>> h2-missions
 
 
 def test_mission_set_current_moves_the_current_item(gcs):
