@@ -31,14 +31,13 @@ from pymavlink.dialects.v20 import common as mav
 from quadlib import signing
 
 CONTROL_SILENCE_S = 5.0      # the ground station in control unheard this long: another may take over
-TEXT_EVERY_S = 1.0           # refusals are each acknowledged, but told in a STATUSTEXT at most this often
+TEXT_EVERY_S = 1.0           # refusals are each acknowledged, but told in a STATUSTEXT at most this often, in all
 READ_COMMANDS = frozenset({mav.MAV_CMD_REQUEST_MESSAGE, mav.MAV_CMD_REQUEST_AUTOPILOT_CAPABILITIES,
                            mav.MAV_CMD_GET_HOME_POSITION})
 WRITES = frozenset({"COMMAND_LONG", "COMMAND_INT", "SET_MODE", "SET_POSITION_TARGET_LOCAL_NED", "PARAM_SET", "MISSION_COUNT", "MISSION_ITEM",
                     "MISSION_ITEM_INT", "MISSION_CLEAR_ALL", "MISSION_SET_CURRENT", "MISSION_WRITE_PARTIAL_LIST",
                     "SETUP_SIGNING"})
 MISSION_ACKED = frozenset({"MISSION_COUNT", "MISSION_CLEAR_ALL", "MISSION_WRITE_PARTIAL_LIST"})
-MAX_TIMESTAMP = 2 ** 48 - 1  # the signature's timestamp field has 48 bits
 
 
 def is_write(msg) -> bool:
@@ -74,7 +73,7 @@ class Authority:
         self.ack, self.param_echo, self.mission_ack, self.text = ack, param_echo, mission_ack, text
         self.in_control: tuple | None = None
         self.control_heard_s = 0.0
-        self._told: dict[tuple, float] = {}
+        self._told_s, self._untold = -1e9, 0
         self.refused = 0            # writes refused here, for the tests and the exit line
         if key is not None:
             signing.enable(codec, key)
@@ -118,21 +117,26 @@ class Authority:
         if not was_armed and self.vehicle.armed:
             self.in_control, self.control_heard_s = peer_of(msg, addr), now
 
-    def heard_from_trusted(self, msgs) -> bool:
-        """Whether ``msgs`` (one datagram) may count as the ground station being heard (the
-        GCS-loss failsafe): with a key, only a signed message does."""
-        return not self.signed or any(m.get_signed() for m in msgs)
+    def heard_from_trusted(self, msgs, addr) -> bool:
+        """Whether ``msgs`` (one datagram from ``addr``) may count as the ground station being
+        heard (the GCS-loss failsafe, and being kept among the telemetry peers): with a key,
+        only a signed message does; without, in a flight only the one in control's."""
+        if self.signed:
+            return any(m.get_signed() for m in msgs)
+        return (self.in_control is None or not self.vehicle.armed
+                or any(peer_of(m, addr) == self.in_control for m in msgs))
 
     # -- refusals ----------------------------------------------------------------------
     def _refuse(self, msg, peer, now: float, why: str) -> None:
         self.refused += 1
         kind = msg.get_type()
         what = f"command {msg.command}" if kind in ("COMMAND_LONG", "COMMAND_INT") else kind
-        if now - self._told.get(peer, -1e9) >= TEXT_EVERY_S:
-            self._told[peer] = now
-            if len(self._told) > 64:
-                self._told.pop(next(iter(self._told)))
-            self.text(f"{what} from {describe(peer)} refused: {why}", mav.MAV_SEVERITY_WARNING)
+        if now - self._told_s >= TEXT_EVERY_S:   # one text a second in all: rotating ids cannot flood the loop
+            more = f" ({self._untold} more refused since the last)" if self._untold else ""
+            self._told_s, self._untold = now, 0
+            self.text(f"{what} from {describe(peer)} refused: {why}{more}", mav.MAV_SEVERITY_WARNING)
+        else:
+            self._untold += 1
         if kind in ("COMMAND_LONG", "COMMAND_INT"):
             self.ack(msg.command, mav.MAV_RESULT_DENIED, msg)
         elif kind == "PARAM_SET":
@@ -147,9 +151,9 @@ class Authority:
             self._refuse(msg, peer, now, "a new key must be signed with the current one")
         elif not self.signed and self.vehicle.armed:
             self._refuse(msg, peer, now, "signing cannot be set up while armed")
-        elif len(key) != signing.KEY_BYTES or msg.initial_timestamp > MAX_TIMESTAMP:
+        elif len(key) != signing.KEY_BYTES or msg.initial_timestamp > signing.timestamp_now() + signing.FUTURE_LIMIT:
             self._refuse(msg, peer, now, f"the key must have {signing.KEY_BYTES} bytes and the timestamp "
-                                         f"fit in 48 bits")
+                                         f"be at most an hour ahead of this clock")
         elif remove:
             if self.signed:
                 signing.disable(self.codec)

@@ -278,14 +278,15 @@ class Autopilot:
         if not msgs:
             return
         now = time.monotonic()
-        if addr not in self.endpoints:
-            self._learn_peer(addr, now)
-        if self.authority.heard_from_trusted(msgs):
+        trusted = self.authority.heard_from_trusted(msgs, addr)
+        if addr not in self.endpoints:   # with a key, an unsigned sender never pushes a signed one out
+            self._learn_peer(addr, now, displace=trusted or not self.authority.signed)
+        if trusted:
             self.vehicle.on_gcs_heard(now)
         for m in msgs:
             target = getattr(m, "target_system", None)
-            if target not in (None, 0, self.opt.system_id):
-                continue
+            if target not in (None, 0, self.opt.system_id) or m.get_srcSystem() == self.opt.system_id:
+                continue   # not ours, or claims to come from us: our own signed frames sent back
             try:
                 if not self.authority.admit(m, addr, now):
                     continue
@@ -298,9 +299,12 @@ class Autopilot:
                 self.warn("handler_error", f"a {m.get_type()} from {addr[0]}:{addr[1]} raised "
                                            f"{type(exc).__name__}: {exc}; it was dropped")
 
-    def _learn_peer(self, addr, now: float) -> None:
+    def _learn_peer(self, addr, now: float, displace: bool = True) -> None:
         """Telemetry goes to whoever talks to us, as PX4 does, but to at most MAX_PEERS of them,
-        the most recently heard (the dict is kept in the order they were last heard)."""
+        the most recently heard (the dict is kept in the order they were last heard); a new
+        peer that may not ``displace`` others is taken only while there is room."""
+        if not displace and addr not in self.peers and len(self.peers) >= MAX_PEERS:
+            return
         self.peers.pop(addr, None)
         self.peers[addr] = now
         while len(self.peers) > MAX_PEERS:

@@ -73,7 +73,7 @@ class MissionServer:
         elif kind == "MISSION_SET_CURRENT":
             self.set_current(msg.seq)
         elif kind == "MISSION_ACK":
-            if self.upload is not None and msg.type == M.OPERATION_CANCELLED:
+            if self.upload is not None and msg.type == M.OPERATION_CANCELLED and peer == self.upload.peer:
                 self.upload = None
         else:
             return False

@@ -6,7 +6,9 @@ NAMED_VALUE_FLOAT). Wall-clock timeouts only; the vehicle's simulated time is it
 """
 from __future__ import annotations
 
+import itertools
 import math
+import os
 import time
 from dataclasses import dataclass, field
 
@@ -56,7 +58,7 @@ class Link:
             raise LinkError(f"no flight-controller heartbeat on {url} within {timeout_s:g} s")
         self.target = (hb.get_srcSystem(), hb.get_srcComponent())
         if signing_key is not None:   # only now: pymavlink replaces its codec when it first hears MAVLink 2
-            signing.enable(self.conn.mav, signing_key)
+            signing.enable(self.conn.mav, signing_key, link_id=_next_link_id())
         self.heartbeat = hb
         self.heartbeat_at = time.monotonic()
 
@@ -83,6 +85,8 @@ class Link:
                             f"{now - self.heartbeat_at:.1f} s): it died or hangs")
         if msg is None:
             return None
+        if self.conn.mav.signing.secret_key is not None and not msg.get_signed():
+            return None   # with a key, what is not signed with it may be anybody's: not believed
         if msg.get_type() == "STATUSTEXT":
             self._on_text(msg)
         elif msg.get_type() == "HEARTBEAT" and msg.get_srcComponent() == mav.MAV_COMP_ID_AUTOPILOT1:
@@ -262,6 +266,15 @@ class Link:
             if rep.log_path and "FLIGHT_N" in rep.values:
                 return rep
         raise LinkError(f"the flight did not end within {timeout_s:g} s of wall time")
+
+
+_link_ids = itertools.count(os.getpid())
+
+
+def _next_link_id() -> int:
+    """A signing link id of its own for each Link (pid-based): two ground-station processes
+    signing for one FC are two streams, so neither's messages look replayed to it."""
+    return next(_link_ids) % 256
 
 
 def _f32(v: float) -> float:

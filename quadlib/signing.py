@@ -8,7 +8,9 @@ characters. Timestamps are MAVLink's: 10 µs units since 2015-01-01 00:00 UTC.
 """
 from __future__ import annotations
 
+import functools
 import hashlib
+import struct
 import time
 from pathlib import Path
 
@@ -17,6 +19,10 @@ from quadlib.config import ConfigError, read_text
 EPOCH_2015_S = 1420070400          # 2015-01-01 00:00:00 UTC, the signing timestamps' origin
 KEY_BYTES = 32
 PASSPHRASE_CHARS = (8, 64)
+NEW_STREAM_LAG = 6000 * 1000        # a new stream may start this far (one minute) behind our clock
+FUTURE_LIMIT = 3600 * 100_000       # a timestamp more than an hour ahead of the wall clock is refused
+MAX_STREAMS = 256                   # signed streams remembered (only streams that signed correctly count)
+_STAMP = struct.Struct("<IH")
 
 
 def key_from_passphrase(passphrase: str) -> bytes:
@@ -63,9 +69,35 @@ def enable(codec, key: bytes, link_id: int = 0, initial_timestamp: int | None = 
     s.secret_key = bytes(key)
     s.link_id = link_id
     s.sign_outgoing = True
-    s.timestamp = max(s.timestamp, timestamp_now() if initial_timestamp is None else initial_timestamp)
+    s.timestamp = max(s.timestamp, timestamp_now(), initial_timestamp or 0)
     s.allow_unsigned_callback = lambda codec, msg_id: True
-    s.stream_timestamps = {}
+    codec.check_signature = functools.partial(check_signature, codec)   # decode() calls it
+
+
+def check_signature(codec, msgbuf, src_system: int, src_component: int) -> bool:
+    """pymavlink's check, in the safe order: the signature first, and only a frame that
+    signed correctly may touch the per-stream timestamps (pymavlink stores a stream's
+    timestamp before it checks the signature, so one forged frame with the victim's stream
+    and a huge timestamp would lock that ground station out, and forged streams would grow
+    the table without bound). A timestamp more than FUTURE_LIMIT ahead of the wall clock is
+    refused, so no frame can push the receiver's own clock out of reach."""
+    s = codec.signing
+    if hashlib.sha256(s.secret_key + bytes(msgbuf[:-6])).digest()[:6] != bytes(msgbuf[-6:]):
+        return False
+    tlow, thigh = _STAMP.unpack(bytes(msgbuf[-12:-6]))
+    stamp = tlow + (thigh << 32)
+    stream = (msgbuf[-13], src_system, src_component)
+    last = s.stream_timestamps.get(stream)
+    if (last is not None and stamp <= last) or (last is None and stamp + NEW_STREAM_LAG < s.timestamp):
+        return False
+    if stamp > timestamp_now() + FUTURE_LIMIT:
+        return False
+    s.stream_timestamps.pop(stream, None)
+    s.stream_timestamps[stream] = stamp
+    while len(s.stream_timestamps) > MAX_STREAMS:
+        del s.stream_timestamps[next(iter(s.stream_timestamps))]
+    s.timestamp = max(s.timestamp, stamp)
+    return True
 
 
 def disable(codec) -> None:

@@ -63,6 +63,13 @@ def test_reads_and_writes_are_told_apart_as_the_readme_lists_them():
     assert not is_write(tx.command_long_encode(1, 1, mav.MAV_CMD_REQUEST_MESSAGE, 0, 0, 0, 0, 0, 0, 0, 0))
     assert not is_write(tx.param_request_list_encode(1, 1)) and not is_write(tx.mission_request_list_encode(1, 1, 0))
     assert not is_write(tx.heartbeat_encode(6, 8, 0, 0, 0))
+    assert is_write(tx.set_position_target_local_ned_encode(0, 1, 1, 1, 0, 0, 0, 0, 0, 0, 0, 0, 0, 0, 0, 0))
+    assert is_write(tx.command_int_encode(1, 1, 0, mav.MAV_CMD_NAV_LAND, 0, 0, 0, 0, 0, 0, 0, 0, 0))
+    assert is_write(tx.mission_item_int_encode(1, 1, 0, 3, 16, 0, 1, 0, 0, 0, 0, 0, 0, 0, 0))
+    assert is_write(tx.mission_item_encode(1, 1, 0, 3, 16, 0, 1, 0, 0, 0, 0, 0, 0, 0, 0))
+    assert is_write(tx.mission_set_current_encode(1, 1, 0))
+    assert is_write(tx.command_long_encode(1, 1, mav.MAV_CMD_SET_MESSAGE_INTERVAL, 0, 30, 1e5, 0, 0, 0, 0, 0))
+    assert not is_write(tx.file_transfer_protocol_encode(0, 1, 1, [0] * 251))
 
 
 # -- without a key: the ground station that armed is in control --------------------------
@@ -184,9 +191,69 @@ def test_setup_signing_is_refused_while_armed_or_unsigned_and_removed_only_signe
     assert not auth.signed and "signing removed" in rec.texts[-1]
 
 
-@pytest.mark.parametrize("ts", [2 ** 48, 2 ** 64 - 1])
-def test_a_timestamp_beyond_48_bits_is_refused(ts):
+@pytest.mark.parametrize("hours", [2, 10 ** 6])
+def test_a_setup_timestamp_far_ahead_of_the_clock_is_refused(hours):
     auth, _, rec, fc = gate()
     a = sender(255)
-    auth.admit(arrive(fc, a, setup(a, KEY, ts)), A, 0.0)
-    assert not auth.signed and "48 bits" in rec.texts[-1]
+    auth.admit(arrive(fc, a, setup(a, KEY, min(signing.timestamp_now() + hours * 3600 * 10 ** 5, 2 ** 64 - 1))),
+               A, 0.0)
+    assert not auth.signed and "an hour ahead" in rec.texts[-1]
+
+
+def test_a_setup_timestamp_of_zero_still_starts_the_fcs_clock_at_now():
+    auth, _, _, fc = gate()
+    a = sender(255)
+    before = signing.timestamp_now()
+    auth.admit(arrive(fc, a, setup(a, KEY, 0)), A, 0.0)
+    assert auth.signed and fc.signing.timestamp >= before
+
+
+# -- attacks by a peer without the key (review findings) ------------------------------------
+def forged(tx_system: int, stamp: int, key=hashlib.sha256(b"not the key").digest(), link_id: int = 0):
+    tx = sender(tx_system, key, link_id)
+    tx.signing.timestamp = stamp
+    return tx
+
+
+def test_a_forged_frame_on_the_victims_stream_with_a_huge_timestamp_does_not_lock_it_out():
+    auth, _, _, fc = gate(KEY)
+    bad = forged(255, 2 ** 48 - 2)          # the signed ground station's stream: link 0, 255/190
+    assert not auth.admit(arrive(fc, bad, arm_cmd(bad)), B, 0.0)
+    good = sender(255, KEY)
+    assert auth.admit(arrive(fc, good, arm_cmd(good)), A, 0.1)
+    assert auth.heard_from_trusted([arrive(fc, good, good.heartbeat_encode(6, 8, 0, 0, 0))], A)
+
+
+def test_forged_streams_are_not_remembered_and_a_far_future_signature_is_refused():
+    auth, _, _, fc = gate(KEY)
+    for system in range(1, 250):
+        bad = forged(system, signing.timestamp_now())
+        auth.admit(arrive(fc, bad, bad.heartbeat_encode(6, 8, 0, 0, 0)), B, 0.0)
+    assert fc.signing.stream_timestamps == {}
+    ahead = sender(200, KEY)
+    ahead.signing.timestamp = signing.timestamp_now() + 2 * 3600 * 10 ** 5   # a key holder with a bad clock
+    clock = fc.signing.timestamp
+    assert not auth.admit(arrive(fc, ahead, arm_cmd(ahead)), B, 1.0)
+    assert fc.signing.timestamp == clock
+
+
+def test_refusals_from_rotating_ids_are_each_acked_but_told_once_a_second_in_all():
+    auth, _, rec, fc = gate(KEY)
+    for component in range(256):
+        tx = mav.MAVLink(None, srcSystem=200, srcComponent=component)
+        assert not auth.admit(arrive(fc, tx, arm_cmd(tx)), B, 5.0 + component * 1e-4)
+    assert len(rec.acks) == 256 and len(rec.texts) == 1
+    tx = mav.MAVLink(None, srcSystem=200, srcComponent=7)
+    auth.admit(arrive(fc, tx, arm_cmd(tx)), B, 6.5)
+    assert len(rec.texts) == 2 and "(255 more refused since the last)" in rec.texts[-1]
+
+
+def test_without_a_key_only_the_one_in_control_counts_as_the_ground_station_heard_in_flight():
+    auth, vehicle, _, fc = gate()
+    a, viewer = sender(255), sender(200)
+    m = arrive(fc, a, arm_cmd(a))
+    auth.admit(m, A, 0.0)
+    vehicle.armed = True
+    auth.after(m, A, 0.0, was_armed=False)
+    assert auth.heard_from_trusted([arrive(fc, a, a.heartbeat_encode(6, 8, 0, 0, 0))], A)
+    assert not auth.heard_from_trusted([arrive(fc, viewer, viewer.heartbeat_encode(6, 8, 0, 0, 0))], B)

@@ -89,3 +89,18 @@ def test_an_item_of_another_mission_type_inside_an_upload_is_refused_and_the_old
     s.handle(fence, 0.0)
     assert [(m.get_type(), m.type) for m in sent] == [("MISSION_ACK", M.INVALID)]
     assert s.items == old and s.upload is None
+
+
+def test_only_the_uploading_ground_station_can_cancel_its_upload():
+    s, sent = server_with(hop_items())
+    new = hop_items()
+    s.handle(wire(GCS.mission_count_encode(1, 1, 3, 0)), 0.0)
+    other = mavlink.MAVLink(None, srcSystem=200, srcComponent=190)
+    cancel = mavlink.MAVLink(None).decode(bytearray(other.mission_ack_encode(1, 1, M.OPERATION_CANCELLED, 0).pack(other)))
+    s.handle(cancel, 0.1)                            # a stranger's cancel: the upload goes on
+    for seq, it in enumerate(new):
+        s.handle(item(seq, it), 0.2)
+    assert s.upload is None and sent[-1].type == M.ACCEPTED
+    s.handle(wire(GCS.mission_count_encode(1, 1, 3, 0)), 1.0)
+    s.handle(wire(GCS.mission_ack_encode(1, 1, M.OPERATION_CANCELLED, 0)), 1.1)   # its own: cancelled
+    assert s.upload is None

@@ -105,6 +105,21 @@ def test_without_the_key_every_write_is_refused_and_telemetry_still_flows(signed
     assert fc.poll() is None and link.wait(lambda m: m.get_type() == "HEARTBEAT", 2) is not None
 
 
+def test_a_message_claiming_to_come_from_the_fc_itself_is_not_served(signed):
+    """Else a peer could ask, as system 1, for the mission (a read) and send the FC's own
+    signed MISSION_COUNT to system 1 back to it: a signed write it never made."""
+    _, _, instance = signed
+    me, other = RawGCS(instance, system_id=1, second=True), RawGCS(instance, system_id=202, second=True)
+    try:
+        for g in (me, other):
+            g.send("mission_request_list", *g.target, mav.MAV_MISSION_TYPE_MISSION)
+        assert other.expect("MISSION_COUNT", other._for_me, 3.0, "the FC's answer").count == 3
+        assert me.wait("MISSION_COUNT", lambda m: m.target_system == 1, 1.5) is None
+    finally:
+        me.close()
+        other.close()
+
+
 def test_pymavlinks_own_signing_with_the_key_commands(signed):
     _, _, instance = signed
     g = RawGCS(instance, system_id=201, signing_key=KEY, second=True)
