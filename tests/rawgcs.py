@@ -220,10 +220,16 @@ class RawGCS:
     def armed(self) -> bool:
         return bool(self.heartbeat_now().base_mode & mav.MAV_MODE_FLAG_SAFETY_ARMED)
 
-    def request(self, msg_id: int, kind: str, timeout_s: float = 5.0):
+    def request(self, msg_id: int, kind: str, timeout_s: float = 5.0, tries: int = 3):
         """MAV_CMD_REQUEST_MESSAGE: the message, which reflects everything sent before it
-        (the FC handles a link's messages in order)."""
-        assert self.command_long(mav.MAV_CMD_REQUEST_MESSAGE, msg_id) == mav.MAV_RESULT_ACCEPTED
+        (the FC handles a link's messages in order). Sent again when no COMMAND_ACK comes, as
+        ground stations do: a flooded UDP port may drop it."""
+        result = None
+        for _ in range(tries):
+            result = self.command_long(mav.MAV_CMD_REQUEST_MESSAGE, msg_id, timeout_s=2.0)
+            if result is not None:
+                break
+        assert result == mav.MAV_RESULT_ACCEPTED, result
         return self.expect(kind, None, timeout_s, "after REQUEST_MESSAGE")
 
     def wait_ready(self, timeout_s: float = 30.0) -> None:

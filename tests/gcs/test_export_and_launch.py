@@ -198,11 +198,15 @@ def test_the_qgroundcontrol_line_says_whether_its_default_link_is_enough(instanc
 
 def test_launch_copies_the_flight_controllers_own_lines_to_its_stderr_as_they_come(launched):
     err = launched["stderr"]
-    lines = [line for _, line in err]
+    ended = "fc: flight 1 ended: landed at the end of the mission"
+    deadline = time.monotonic() + 10.0   # the FC's line passes two pipes and launch's echo thread: let it arrive
+    while not any(line == ended for _, line in list(err)) and time.monotonic() < deadline:
+        time.sleep(0.05)
+    lines = [line for _, line in list(err)]
     assert any(re.fullmatch(rf"fc: instance {launched['instance']}, pid, .*", line) for line in lines), lines
     assert any(line.startswith(f"sitl: instance {launched['instance']} ") for line in lines), lines
-    at = {line: t for t, line in err}
-    started, ended = "fc: flight 1 started: pid, mission", "fc: flight 1 ended: landed at the end of the mission"
+    at = {line: t for t, line in list(err)}
+    started = "fc: flight 1 started: pid, mission"
     assert "fc: armed" in at and started in at and ended in at, lines
     assert at["fc: armed"] <= at[started] < at[ended]
     # as they come: the start is on stderr while the flight (3.7 s of wall time) still runs
