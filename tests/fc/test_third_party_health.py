@@ -6,28 +6,19 @@ MAVProxy, its fence module loaded and watching the same SYS_STATUS, reports no "
 (it says so whenever the geofence health bit is clear, present or not) and a 3D GPS fix."""
 from __future__ import annotations
 
-from mavsdk import ComponentType, Configuration, Mavsdk
 from mavsdk.plugins.action import Action
 from mavsdk.plugins.mission_raw import MissionItem, MissionRaw, MissionRawResult
 from mavsdk.plugins.telemetry import FixType, Telemetry
 
 from tests import mavproxy
 from tests.fc.test_third_party_mavsdk import wait_until
+from tests.mavsdk_session import session
 from tests.pairs import hop_items, pair
 
 
 def test_mavsdk_health_and_gps_info_match_what_the_fc_would_do(tmp_path, instance):
-    with pair(instance, tmp_path, connect=False):
-        sdk = Mavsdk(Configuration.create_with_component_type(ComponentType.GROUND_STATION))
-        sdk.add_any_connection(f"udpin://0.0.0.0:{14550 + 10 * instance}")
-        system = sdk.first_autopilot(20.0)
-        assert system is not None
-        telemetry, action, mission = Telemetry(system), Action(system), MissionRaw(system)
-        try:
-            watch(telemetry, action, mission)
-        finally:   # plugins and system must go before the Mavsdk instance, or it aborts
-            del telemetry, action, mission, system
-            sdk.destroy()
+    with session(instance, tmp_path, (Telemetry, Action, MissionRaw)) as (telemetry, action, mission):
+        watch(telemetry, action, mission)
 
 
 def watch(telemetry, action, mission):

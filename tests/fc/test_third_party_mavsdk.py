@@ -6,28 +6,19 @@ from __future__ import annotations
 import threading
 import time
 
-from mavsdk import ComponentType, Configuration, Mavsdk
 from mavsdk.plugins.action import Action, ActionError
 from mavsdk.plugins.mission import Mission
 from mavsdk.plugins.mission_raw import MissionItem, MissionRaw, MissionRawResult
 from mavsdk.plugins.telemetry import Telemetry
 
 from quadlib import mission as M
-from tests.pairs import hop_items, pair
+from tests.mavsdk_session import session
+from tests.pairs import hop_items
 
 
 def test_mavsdk_flies_a_mission_to_landing(tmp_path, instance):
-    with pair(instance, tmp_path, connect=False):
-        sdk = Mavsdk(Configuration.create_with_component_type(ComponentType.GROUND_STATION))
-        sdk.add_any_connection(f"udpin://0.0.0.0:{14550 + 10 * instance}")
-        system = sdk.first_autopilot(20.0)
-        assert system is not None
-        mission, action, telemetry = MissionRaw(system), Action(system), Telemetry(system)
-        try:
-            fly_with(mission, action, telemetry)
-        finally:  # plugins and system must go before the Mavsdk instance, or it aborts
-            del mission, action, telemetry, system
-            sdk.destroy()
+    with session(instance, tmp_path, (MissionRaw, Action, Telemetry)) as (mission, action, telemetry):
+        fly_with(mission, action, telemetry)
 
 
 def wait_until(condition, seconds: float) -> bool:
@@ -94,37 +85,28 @@ def global_hop() -> list[MissionItem]:
 
 
 def test_mavsdk_mission_progress_counts_up_to_total_and_the_mission_is_finished_after_landing(tmp_path, instance):
-    with pair(instance, tmp_path, connect=False):
-        sdk = Mavsdk(Configuration.create_with_component_type(ComponentType.GROUND_STATION))
-        sdk.add_any_connection(f"udpin://0.0.0.0:{14550 + 10 * instance}")
-        system = sdk.first_autopilot(20.0)
-        assert system is not None
-        raw, plan, action, telemetry = MissionRaw(system), Mission(system), Action(system), Telemetry(system)
-        try:
-            items = global_hop()
-            assert raw.upload_mission(items) == MissionRawResult.SUCCESS
-            assert len(plan.download_mission().mission_items) == 2   # MAVSDK folds takeoff into its first item
-            progress = []
-            raw.subscribe_mission_progress(lambda value, _: progress.append((value.current, value.total)))
-            assert plan.is_mission_finished() is False
-            arm_when_ready(action)
-            landed = threading.Event()
-            seen_air = []
+    with session(instance, tmp_path, (MissionRaw, Mission, Action, Telemetry)) as (raw, plan, action, telemetry):
+        items = global_hop()
+        assert raw.upload_mission(items) == MissionRawResult.SUCCESS
+        assert len(plan.download_mission().mission_items) == 2   # MAVSDK folds takeoff into its first item
+        progress = []
+        raw.subscribe_mission_progress(lambda value, _: progress.append((value.current, value.total)))
+        assert plan.is_mission_finished() is False
+        arm_when_ready(action)
+        landed = threading.Event()
+        seen_air = []
 
-            def on_in_air(value, _):
-                seen_air.append(bool(value))
-                if True in seen_air and not value:
-                    landed.set()
-            telemetry.subscribe_in_air(on_in_air)
-            assert raw.start_mission() == MissionRawResult.SUCCESS
-            assert landed.wait(60), seen_air
-            assert wait_until(lambda: progress and progress[-1] == (3, 3), 5), progress
-            assert [c for c, _ in progress] == sorted(c for c, _ in progress)   # counts up, never back
-            assert {c for c, _ in progress} >= {1, 2, 3}
-            assert wait_until(plan.is_mission_finished, 5)
-            time.sleep(2.5)                         # MISSION_CURRENT streams on at 1 Hz after landing
-            assert (raw.mission_progress().current, raw.mission_progress().total) == (3, 3)
-            assert plan.is_mission_finished() is True
-        finally:
-            del raw, plan, action, telemetry, system
-            sdk.destroy()
+        def on_in_air(value, _):
+            seen_air.append(bool(value))
+            if True in seen_air and not value:
+                landed.set()
+        telemetry.subscribe_in_air(on_in_air)
+        assert raw.start_mission() == MissionRawResult.SUCCESS
+        assert landed.wait(60), seen_air
+        assert wait_until(lambda: progress and progress[-1] == (3, 3), 5), progress
+        assert [c for c, _ in progress] == sorted(c for c, _ in progress)   # counts up, never back
+        assert {c for c, _ in progress} >= {1, 2, 3}
+        assert wait_until(plan.is_mission_finished, 5)
+        time.sleep(2.5)                         # MISSION_CURRENT streams on at 1 Hz after landing
+        assert (raw.mission_progress().current, raw.mission_progress().total) == (3, 3)
+        assert plan.is_mission_finished() is True

@@ -5,19 +5,17 @@ position setpoints — THEN each does what it does on PX4, positions read back t
 MAVSDK's own telemetry and checked against the points commanded."""
 from __future__ import annotations
 
-import contextlib
 import math
 import time
 
 import pytest
-from mavsdk import ComponentType, Configuration, Mavsdk
 from mavsdk.plugins.action import Action, ActionError, ActionResult, OrbitYawBehavior
 from mavsdk.plugins.offboard import Offboard, PositionNedYaw
 from mavsdk.plugins.telemetry import FlightMode, Telemetry
 
 from quadlib import mission as M
 from tests.fc.test_third_party_mavsdk import arm_when_ready, wait_until
-from tests.pairs import pair
+from tests.mavsdk_session import session
 
 HOME = M.Home()
 START_NED = (0.0, 3.0, 0.0)          # tests.pairs starts the simulator 3 m East of home
@@ -30,19 +28,8 @@ REALTIME = ("--speedup", "1")
 HOLD_TOL_M = 0.1
 
 
-@contextlib.contextmanager
 def mavsdk_on(instance, tmp_path):
-    with pair(instance, tmp_path, sim_args=REALTIME, connect=False):
-        sdk = Mavsdk(Configuration.create_with_component_type(ComponentType.GROUND_STATION))
-        sdk.add_any_connection(f"udpin://0.0.0.0:{14550 + 10 * instance}")
-        system = sdk.first_autopilot(20.0)
-        assert system is not None
-        action, telemetry, offboard = Action(system), Telemetry(system), Offboard(system)
-        try:
-            yield action, telemetry, offboard
-        finally:  # plugins and system must go before the Mavsdk instance, or it aborts
-            del action, telemetry, offboard, system
-            sdk.destroy()
+    return session(instance, tmp_path, (Action, Telemetry, Offboard), sim_args=REALTIME)
 
 
 def ned(telemetry) -> tuple:
