@@ -35,11 +35,15 @@ DEFAULT_CONTROLLER = "smc"
 EXIT_OK, EXIT_FAILED, EXIT_USAGE, EXIT_INTERRUPTED = 0, 1, 2, 130
 
 
-def _positive_int(text: str) -> int:
+def _whole(text: str) -> int:
     try:
-        v = int(text)
+        return int(text)
     except ValueError:
         raise argparse.ArgumentTypeError(f"expected a whole number, got {text!r}") from None
+
+
+def _positive_int(text: str) -> int:
+    v = _whole(text)
     if v < 1:
         raise argparse.ArgumentTypeError(f"must be at least 1, got {v}")
     return v
@@ -48,10 +52,7 @@ def _positive_int(text: str) -> int:
 def _instance(text: str) -> int:
     from gcs.processes import MAX_INSTANCE
 
-    try:
-        v = int(text)
-    except ValueError:
-        raise argparse.ArgumentTypeError(f"expected a whole number, got {text!r}") from None
+    v = _whole(text)
     if not 0 <= v < MAX_INSTANCE:
         raise argparse.ArgumentTypeError(f"must be from 0 to {MAX_INSTANCE - 1}, got {v}")
     return v
