@@ -20,6 +20,18 @@ def _start(port: int, cwd, modules: str, master: str | None, unbuffered: bool = 
                             stdout=subprocess.PIPE, stderr=subprocess.STDOUT, text=True, cwd=cwd, env=env)
 
 
+def _stop(proc: subprocess.Popen, timeout_s: float, drain: bool) -> str:
+    """Stop MAVProxy (it does not stop at the end of its input): SIGTERM, then SIGKILL after
+    ``timeout_s``; what it printed since, if ``drain`` (else another reader has its output)."""
+    proc.terminate()
+    try:
+        out = proc.communicate(timeout=timeout_s)[0] if drain else proc.wait(timeout=timeout_s)
+    except subprocess.TimeoutExpired:
+        proc.kill()
+        out = proc.communicate()[0] if drain else proc.wait()
+    return out if drain else ""
+
+
 def _type(proc: subprocess.Popen, commands) -> None:
     for pause, line in commands:
         time.sleep(pause)
@@ -35,12 +47,7 @@ def session(port: int, commands: list[tuple[float, str]], cwd, modules: str = MO
     try:
         _type(proc, commands)
     finally:
-        proc.terminate()     # MAVProxy does not stop at the end of its input
-        try:
-            return proc.communicate(timeout=seconds)[0]
-        except subprocess.TimeoutExpired:
-            proc.kill()
-            return proc.communicate()[0]
+        return _stop(proc, seconds, drain=True)
 
 
 def timed_lines(port: int, until: str, cwd, modules: str = MODULES, timeout_s: float = 30.0,
@@ -65,12 +72,7 @@ def timed_lines(port: int, until: str, cwd, modules: str = MODULES, timeout_s: f
             if until in line:
                 break
     finally:
-        proc.terminate()
-        try:
-            proc.communicate(timeout=10)
-        except subprocess.TimeoutExpired:
-            proc.kill()
-            proc.communicate()
+        _stop(proc, 10.0, drain=True)
     return lines
 
 
@@ -101,11 +103,6 @@ def timed_session(port: int, commands: list[tuple[float | str, str]], cwd, modul
             proc.stdin.write(line + "\n")
             proc.stdin.flush()
     finally:
-        proc.terminate()
-        try:
-            proc.wait(timeout=5)
-        except subprocess.TimeoutExpired:
-            proc.kill()
-            proc.wait()
+        _stop(proc, 5.0, drain=False)   # the reader thread drains it
         reader.join(timeout=5)
     return lines
