@@ -53,7 +53,7 @@ def consts(controller) -> np.ndarray:
     m, o, f = controller.model, controller.gains.outer_loop, controller._filter
     k = np.zeros(GAINS + len(LAW_GAINS[controller.name]))
     k[:GAINS] = (LAW_ID[controller.name], m.m, m.g, m.c, m.d, m.omega_max, m.omega_max ** 2, m.a1, m.a2, m.a3,
-                 m.a4, m.a5, m.b1, m.b2, m.b3, o.kp, o.kd, o.max_tilt_rad, f.w, *f.P, *f.G, controller.dt_s)
+                 m.a4, m.a5, m.b1, m.b2, m.b3, o.kp, o.kd, o.tilt_max, f.w, *f.P, *f.G, controller.dt_s)
     k[GAINS:] = [getattr(controller.gains, name) for name in LAW_GAINS[controller.name]]
     return k
 

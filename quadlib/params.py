@@ -69,6 +69,11 @@ def _table() -> list[ParamSpec]:
     t.append(_gain("PID_N", "N", "pid", "rad/s", "PID derivative filter coefficient N", lo=1e-3, hi=1000.0))
     t += [_gain("POS_KP", "kp", OUTER_LOOP, "1/s²", "outer loop position gain (eq 42 reading: 2)", 0.0, 50.0, 2.0),
           _gain("POS_KD", "kd", OUTER_LOOP, "1/s", "outer loop velocity gain (eq 42 reading: 1)", 0.0, 50.0, 1.0),
+          _gain("POS_FILT_W", "omega_f", OUTER_LOOP, "rad/s",
+                "natural frequency of the φd/θd command filter (lag 2/ω)", 1.0, 1000.0, 30.0),
+          _gain("POS_TILT_MAX", "tilt_max", OUTER_LOOP, "rad", "clamp on the commanded |φd| and |θd|", 0.05, 1.2, 0.5),
+          ParamSpec("POS_REF_MODE", 0, 0, 1, "enum", "φ̇d, φ̈d, θ̇d, θ̈d: 0 command filter, 1 analytic (eq 41 differentiated)",
+                    type=INT32, section=OUTER_LOOP, key="ref_mode"),
           ParamSpec("MIS_TAKEOFF_SPD", 0.5, 0.05, 5.0, "m/s", "mean climb speed of a takeoff"),
           ParamSpec("MIS_CRUISE_SPD", 1.0, 0.05, 10.0, "m/s", "path speed until DO_CHANGE_SPEED"),
           ParamSpec("MIS_ACCEL", 1.0, 0.05, 10.0, "m/s²", "peak path acceleration when speeding up or slowing"),

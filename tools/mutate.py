@@ -101,11 +101,11 @@ MUTATIONS: tuple[Mutation, ...] = (
       "s.g, s.g_fit = s.p[i].copy(), float(s.p_fit[i])", "s.g, s.g_fit = s.p[i], float(s.p_fit[i])",
       "g is a view of one row of p: a later personal best silently moves the global best"),
     # --- fc/control/gains.py ----------------------------------------------------------------
-    M("gains.max_tilt_0_3", "fc/control/gains.py",
-      '("max_tilt_rad", float, dataclasses.field(default=0.5,', '("max_tilt_rad", float, dataclasses.field(default=0.3,',
+    M("gains.max_tilt_0_3", "quadlib/params.py",
+      '"clamp on the commanded |φd| and |θd|", 0.05, 1.2, 0.5)', '"clamp on the commanded |φd| and |θd|", 0.05, 1.2, 0.3)',
       "tilt clamp 0.3 rad instead of 0.5"),
-    M("gains.max_tilt_100", "fc/control/gains.py",
-      '("max_tilt_rad", float, dataclasses.field(default=0.5,', '("max_tilt_rad", float, dataclasses.field(default=100.0,',
+    M("gains.max_tilt_100", "quadlib/params.py",
+      '"clamp on the commanded |φd| and |θd|", 0.05, 1.2, 0.5)', '"clamp on the commanded |φd| and |θd|", 0.05, 100.0, 100.0)',
       "no effective tilt clamp"),
     # --- mission speeds: fc/param_store.py (MIS_* → Speeds) and fc/executor.py ----------------
     M("speeds.accel_halved", "fc/param_store.py",

@@ -43,7 +43,7 @@ class Controller:
             raise ValueError(f"control period must be positive, got {dt_s!r}")
         self.name, self.gains, self.model, self.dt_s = name, gains, model, dt_s
         self._law = law
-        self._filter = outer.CommandFilter(gains.outer_loop.filter_omega_rad_s, dt_s)
+        self._filter = outer.CommandFilter(gains.outer_loop.omega_f, dt_s)
         self.compiled = None   # the compiled step's constants and buffers (fc.step), made on first use
 
     def initial_memory(self) -> Memory:

@@ -28,11 +28,7 @@ def _gains_type(name: str, section: str, doc: str, extra=()):
 
 
 OuterLoopGains = _gains_type(
-    "OuterLoopGains", OUTER_LOOP, "Position loop of eq 39–42 and the filter that differentiates φd, θd.",
-    extra=[("filter_omega_rad_s", float, dataclasses.field(default=30.0, metadata={
-                "unit": "rad/s", "doc": "natural frequency of the φd/θd command filter (not a parameter)"})),
-           ("max_tilt_rad", float, dataclasses.field(default=0.5, metadata={
-                "unit": "rad", "doc": "clamp on |φd| and |θd| (not a parameter)"}))])
+    "OuterLoopGains", OUTER_LOOP, "Position loop of eq 39–42, its tilt clamp, and how φ̇d, φ̈d, θ̇d, θ̈d are made.")
 _OUTER = [("outer_loop", OuterLoopGains, dataclasses.field(default_factory=OuterLoopGains))]
 SMCGains = _gains_type("SMCGains", "smc", "Sliding mode, §3.1: surfaces S = K e + ė, boundary layers ε, margins σ.",
                        _OUTER)

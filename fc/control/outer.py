@@ -74,7 +74,7 @@ def desired_tilt(state: State, ref: Reference, U1: float, gains: OuterLoopGains,
     """Raw (φd, θd) in rad from eq 41–42, clamped to ±max_tilt_rad."""
     x, p, v, a = state.x, ref.pos_m, ref.vel_m_s, ref.acc_m_s2
     return tilt(x[8], x[9], x[10], x[11], x[4], p[0], v[0], a[0], p[1], v[1], a[1], U1, gains.kp, gains.kd,
-                gains.max_tilt_rad, model.m, model.g)
+                gains.tilt_max, model.m, model.g)
 
 
 cache_follows(__name__, types)   # the compiled functions here inline these modules' code

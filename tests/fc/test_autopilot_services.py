@@ -78,7 +78,7 @@ def test_parameter_list_is_complete_with_correct_indices(fcpair):
     assert got == {i: p.name for i, p in enumerate(PARAMS)}
     # CTRL_TYPE + 12 SMC + 8 backstepping + 13 PID + 2 outer loop + 4 mission + 6 failsafe
     # + 3 of the modes (MIS_TAKEOFF_ALT, RTL_RETURN_ALT, COM_DISARM_PRFLT)
-    assert len(PARAMS) == 1 + 12 + 8 + 13 + 2 + 4 + 6 + 3 and all(len(n) <= 16 for n in got.values())
+    assert len(PARAMS) == 1 + 12 + 8 + 13 + 5 + 4 + 6 + 3 and all(len(n) <= 16 for n in got.values())
 
 
 def test_param_set_is_echoed_and_out_of_range_is_refused_with_the_old_value(fcpair):

@@ -53,7 +53,7 @@ def test_the_divisor_is_floored_at_half_the_weight():
 @pytest.mark.parametrize("psi", [0.0, 0.9, -2.5])
 def test_a_large_position_error_saturates_both_tilts_on_half_a_radian(psi):
     gains = OuterLoopGains()
-    assert gains.max_tilt_rad == 0.5       # the README's clamp
+    assert gains.tilt_max == 0.5       # the README's clamp
     s = state(psi, (0.0, 0.0), (0.0, 0.0))
     # 20 m away along the body's −y and +x at this yaw: φd → +∞·, θd → +∞ before the clamp
     east = 20.0 * (math.cos(psi) + math.sin(psi))

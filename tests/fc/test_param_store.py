@@ -21,7 +21,7 @@ REAL32, INT32 = mav.MAV_PARAM_TYPE_REAL32, mav.MAV_PARAM_TYPE_INT32
 README_NAMES = (["CTRL_TYPE"] + [f"SMC_{k}{i}" for k in ("K", "EPS", "SIG") for i in range(1, 5)]
                 + [f"BS_A{i}" for i in range(1, 9)]
                 + [f"PID_{a}_{t}" for a in ("ROLL", "PITCH", "YAW", "Z") for t in "PID"]
-                + ["PID_N", "POS_KP", "POS_KD", "MIS_TAKEOFF_SPD", "MIS_CRUISE_SPD", "MIS_ACCEL", "MIS_LAND_SPD",
+                + ["PID_N", "POS_KP", "POS_KD", "POS_FILT_W", "POS_TILT_MAX", "POS_REF_MODE", "MIS_TAKEOFF_SPD", "MIS_CRUISE_SPD", "MIS_ACCEL", "MIS_LAND_SPD",
                    "FS_SIM_TIMEOUT", "FS_GCS_ACTION", "FS_GCS_TIMEOUT", "FS_TILT_MAX", "FS_POS_ERR_MAX",
                    "FS_TIME_MAX", "MIS_TAKEOFF_ALT", "RTL_RETURN_ALT", "COM_DISARM_PRFLT"])
 

@@ -19,7 +19,7 @@ from tests import mavproxy
 from tests.pairs import pair
 from tests.rawgcs import RawGCS
 
-PARAM_COUNT = 49       # the README's Parameters list by hand: 1 + 12 SMC + 8 BS + 13 PID + 2 POS + 5 MIS + 6 FS + RTL + COM
+PARAM_COUNT = 52       # the README's Parameters list by hand: 1 + 12 SMC + 8 BS + 13 PID + 5 POS + 5 MIS + 6 FS + RTL + COM
 
 
 def read_raw(instance: int, name: str):

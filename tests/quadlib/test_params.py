@@ -20,12 +20,12 @@ def test_each_gains_dataclass_is_made_of_its_rows(law):
     assert [f.name for f in fields] == [p.key for p in section_params(law)]
     assert all(f.metadata["param"] is BY_NAME[f.metadata["param"].name] for f in fields)
     assert list(kernel.LAW_GAINS[law]) == [f.name for f in fields]          # the kernel's slot order
-    assert [f.name for f in dataclasses.fields(OuterLoopGains)][:2] == [p.key for p in section_params(OUTER_LOOP)]
+    assert [f.name for f in dataclasses.fields(OuterLoopGains)] == [p.key for p in section_params(OUTER_LOOP)]
 
 
 def test_every_gain_row_has_a_unit_a_range_and_a_meaning():
     gains = [p for p in PARAMS if p.section]
-    assert len(gains) == 12 + 8 + 13 + 2
+    assert len(gains) == 12 + 8 + 13 + 5      # + kp, kd, ωf, tilt clamp, reference mode
     for p in gains:
         assert p.unit and p.doc and p.min < p.max and p.key
 
@@ -44,6 +44,8 @@ def test_gains_round_trip_through_parameter_values():
     ({"K9": 1.0}, "g.yaml: K9: unknown key for smc"),
     ({"K1": -1.0}, "g.yaml: K1: "),
     ({"outer_loop": {"kp": 99.0}}, "g.yaml: outer_loop.kp: POS_KP = 99 is outside [0, 50]"),
+    ({"outer_loop": {"omega_f": 0.5}}, "g.yaml: outer_loop.omega_f: POS_FILT_W = 0.5 is outside [1, 1000]"),
+    ({"outer_loop": {"ref_mode": 0.5}}, "g.yaml: outer_loop.ref_mode: POS_REF_MODE must be an integer"),
 ])
 def test_a_bad_gains_file_names_the_file_and_the_key(edit, words):
     mapping = {k: getattr(load_gains("smc"), k) for k in (p.key for p in section_params("smc"))}
