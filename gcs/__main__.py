@@ -27,6 +27,7 @@ from pathlib import Path
 
 from quadlib.config import ConfigError
 from quadlib.params import CONTROLLERS
+from quadlib.indices import INDEX_NAMES
 
 PACKAGE_DIR = Path(__file__).resolve().parent
 DEFAULT_MISSION = "missions/figure8.yaml"     # shipped in the package too (gcs/missions/)
@@ -246,29 +247,44 @@ def cmd_fly(args) -> int:
 
 
 def cmd_tune(args) -> int:
-    from gcs import campaign
+    from gcs import campaign, objective
     from gcs.pso import PSOConfig
 
     mission = _mission(args.mission)
-    space = campaign.load_bounds(args.controller, args.bounds)
+    space = campaign.load_bounds(args.controller, args.bounds, args.params)
+    fixed = campaign.parse_fixed(args.controller, args.set)
+    clash = [n for n in fixed if n in space.names]
+    if clash:
+        raise ConfigError(f"--set: {clash[0]} is also tuned (--params): set it or tune it")
+    goal = objective.Objective(index=args.index, weights=objective.parse_weights(args.weights), effort=args.effort,
+                               saturation=args.saturation, limits=objective.parse_limits(args.limit),
+                               robust=args.robust)
+    scenarios = tuple(campaign.Scenario.load(f) for f in args.scenarios or ())
+    if args.robust != "mean" and not scenarios:
+        raise ConfigError("--robust: needs --scenarios (the vehicle files the gains are flown on)")
     cfg = PSOConfig(particles=args.particles, iterations=args.iterations, inertia=args.inertia,
                     cognitive=args.cognitive, social=args.social, seed=args.seed)
     workers = args.workers or os.cpu_count() or 1
     out = Path(args.out)
-    pool, where = None, f"{workers} pairs"
+    pool, where = None, f"{workers} pairs" + (" per scenario" if scenarios else "")
     if args.scheduler:
         from gcs import cluster
         try:
-            pool = cluster.DaskPool(args.scheduler, args.controller, mission)
+            pool = cluster.DaskPool(args.scheduler, args.controller, mission,
+                                    vehicles=tuple(sc.file for sc in scenarios) or (None,))
         except campaign.CampaignError as exc:
             print(f"gcs: {exc}", file=sys.stderr)
             return EXIT_FAILED
         where = f"the Dask cluster at {args.scheduler} ({pool.threads()} worker threads)"
-    print(f"tuning {args.controller}: {len(space.keys)} gains, {cfg.particles} particles x {cfg.iterations} "
-          f"iterations = {cfg.particles * cfg.iterations} missions on {where}, seed {cfg.seed}", flush=True)
+    n_sc = max(1, len(scenarios))
+    on = f" x {n_sc} scenarios ({', '.join(sc.name for sc in scenarios)}, {args.robust})" if scenarios else ""
+    print(f"tuning {args.controller}: {len(space.keys)} parameters ({', '.join(space.names)}), {cfg.particles} "
+          f"particles x {cfg.iterations} iterations{on} = {cfg.particles * cfg.iterations * n_sc} missions on "
+          f"{where}, seed {cfg.seed}; minimising {goal.describe()}"
+          + (f"; fixed {', '.join(f'{k}={v:g}' for k, v in fixed.items())}" if fixed else ""), flush=True)
     try:
         result = campaign.run(args.controller, mission, space, cfg, out, workers, resume=args.resume, pool=pool,
-                              first_instance=args.instance)
+                              first_instance=args.instance, objective=goal, scenarios=scenarios, fixed=fixed)
     except KeyboardInterrupt:
         print(f"gcs: interrupted; finished trials are in {out}/trials.jsonl — continue with --resume",
               file=sys.stderr)
@@ -276,7 +292,7 @@ def cmd_tune(args) -> int:
     except campaign.CampaignError as exc:
         print(f"gcs: {exc}", file=sys.stderr)
         return EXIT_FAILED
-    print(f"best total IAE {result['best_fitness']:.6g}; gains in {out}/best.yaml "
+    print(f"best {goal.describe()} {result['best_fitness']:.6g}; gains in {out}/best.yaml "
           f"({result['trials_flown_now']} missions flown now)")
     return EXIT_OK
 
@@ -412,6 +428,21 @@ def parser() -> argparse.ArgumentParser:
                                                       "(needs the cluster extra; --workers and --instance are "
                                                       "then ignored)")
     s.add_argument("--bounds", metavar="FILE", help="search bounds YAML; default: gcs/bounds/<controller>.yaml")
+    s.add_argument("--params", nargs="+", metavar="NAME", help="parameters to tune by MAVLink name or glob "
+                   "('SMC_*' POS_KP POS_KD POS_FILT_W), each bounded in --bounds; default: the law's own gains there")
+    s.add_argument("--set", action="append", metavar="NAME=VALUE", help="a parameter held for every trial "
+                   "(e.g. POS_REF_MODE=1); repeat for more")
+    s.add_argument("--index", choices=INDEX_NAMES, default="iae", help="the index scored (eq 45-48)")
+    s.add_argument("--weights", metavar="X,Y,Z", help="per-axis weights of the index; default 1,1,1 (the total)")
+    s.add_argument("--effort", type=float, default=0.0, metavar="W",
+                   help="add W x the flight's control effort (mean of sum of squared rotor-command rates, 1/s^2)")
+    s.add_argument("--saturation", type=float, default=0.0, metavar="W",
+                   help="add W x the fraction of control periods with a rotor at 0 or at its maximum")
+    s.add_argument("--limit", action="append", metavar="NAME=VALUE", help="a physical limit: tilt=RAD, "
+                   "tilt_rate=RAD_S, saturation=FRACTION; past it a flight scores 100 x (1 + excess/limit) more")
+    s.add_argument("--scenarios", nargs="+", metavar="VEHICLE", help="vehicle files the simulator flies each "
+                   "candidate on (robust fitness; the FC keeps its model); default: the simulator's own vehicle")
+    s.add_argument("--robust", choices=("mean", "worst"), default="mean", help="how scenarios' fitness combine")
     s.add_argument("--inertia", type=float, default=0.6, help="lambda of eq 43")
     s.add_argument("--cognitive", type=float, default=1.8, help="r1 of eq 43")
     s.add_argument("--social", type=float, default=1.8, help="r2 of eq 43")

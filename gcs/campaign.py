@@ -10,7 +10,10 @@ would. Gains are flown as the float32 values MAVLink carries, and those are what
 """
 from __future__ import annotations
 
+import fnmatch
+import hashlib
 import json
+import math
 import os
 import queue
 import shutil
@@ -26,15 +29,15 @@ import yaml
 from gcs import fly as flying
 from gcs.link import Link, LinkError
 from gcs.missionfile import Mission
-from gcs.processes import FIRST_CAMPAIGN_INSTANCE, Pair, claim_instance
+from gcs.processes import FIRST_CAMPAIGN_INSTANCE, Pair, claim_instance, cpu_for
+from gcs.objective import PENALTY, Objective
 from gcs.pso import PSO, PSOConfig
 from quadlib import flightlog
 from quadlib.config import ConfigError, load_yaml_mapping, number
-from quadlib.params import OUTER_LOOP, section_params
+from quadlib.params import BY_NAME, CONTROLLERS, OUTER_LOOP, PARAMS, REAL32, controller_params, section_params
 from quadlib.simlink import f32
 
 BOUNDS_DIR = Path(__file__).resolve().parent / "bounds"
-PENALTY = 1000.0          # added to the IAE flown so far when a flight does not complete
 TRIAL_RETRIES = 3
 CAMPAIGN_FS_TIME_MAX_S = 120.0
 
@@ -45,60 +48,153 @@ class CampaignError(RuntimeError):
 
 @dataclass(frozen=True)
 class Space:
-    """The tuned parameters: gains-file keys, their MAVLink names and bounds."""
+    """The tuned parameters: gains-file keys, their MAVLink names, bounds, and each one's
+    search scale ("lin", or "log": searched in log10, for ranges over decades)."""
 
     keys: tuple
     names: tuple
     lower: tuple
     upper: tuple
+    scale: tuple = ()
+
+    def _log(self):
+        return [s == "log" for s in (self.scale or ("lin",) * len(self.keys))]
+
+    def search_bounds(self) -> tuple:
+        """(lower, upper) in the coordinates the optimizer moves in."""
+        lo = [math.log10(a) if g else a for a, g in zip(self.lower, self._log())]
+        hi = [math.log10(b) if g else b for b, g in zip(self.upper, self._log())]
+        return lo, hi
 
     def params(self, x) -> dict:
-        return {n: f32(float(v)) for n, v in zip(self.names, x)}
+        """{MAVLink name: float32 value} of a point in search coordinates."""
+        return {n: f32(min(max(10.0 ** float(v), lo), hi) if g else float(v))
+                for n, v, g, lo, hi in zip(self.names, x, self._log(), self.lower, self.upper)}
+
+    def describe(self) -> dict:
+        d = asdict(self)
+        if not any(self._log()):
+            d.pop("scale")   # a linear space is recorded as it always was, so old campaigns resume
+        return d
 
 
-def load_bounds(controller: str, path: str | Path | None = None) -> Space:
+def tunable(controller: str) -> dict:
+    """{MAVLink name: ParamSpec} of what a campaign may tune for ``controller``: its own gains
+    and the shared outer loop's real-valued ones, in the parameter table's order."""
+    return {p.name: p for p in controller_params(controller) if p.type == REAL32}
+
+
+def load_bounds(controller: str, path: str | Path | None = None, patterns=None) -> Space:
+    """The search space from a bounds file: each entry ``KEY: [lower, upper]`` or
+    ``[lower, upper, log]``, KEY a gains-file key (K1, kp) or a MAVLink name (SMC_K1, POS_KP).
+    Without ``patterns`` the controller's own gains in the file are tuned (the paper's Table 1);
+    with them, every parameter whose MAVLink name matches one of the globs ('SMC_*', POS_KP),
+    each needing bounds in the file. The space keeps the file's order."""
     path = Path(path) if path else BOUNDS_DIR / f"{controller}.yaml"
     data = load_yaml_mapping(path)
-    by_key = {p.key: p for p in section_params(controller)}
-    keys, names, lo, hi = [], [], [], []
+    specs = tunable(controller)
+    by_key = {p.key: p for p in specs.values()}
+    others = {p.name: p for p in PARAMS}
+    entries = []
     for key, value in data.items():
-        spec = by_key.get(key)
+        spec = specs.get(key) or by_key.get(key)
         if spec is None:
-            raise ConfigError(f"{path}: {key}: not a {controller} gain (tunable: {', '.join(by_key)})")
+            other = others.get(key) or next((p for p in PARAMS if p.key == key), None)
+            why = (f"a gain of {other.section}, not of {controller}" if other is not None and other.section in CONTROLLERS
+                   else f"{other.name} is an integer: fix it with --set, it cannot be tuned" if other is not None
+                   and other.type != REAL32 else "not a flight-controller gain" if other is not None else "unknown")
+            raise ConfigError(f"{path}: {key}: {why} (tunable: {', '.join(specs)})")
+        scale = "lin"
+        if isinstance(value, list) and len(value) == 3:
+            scale = value[2]
+            if scale not in ("lin", "log"):
+                raise ConfigError(f"{path}: {key}: the third entry is the search scale, lin or log, not {scale!r}")
+            value = value[:2]
         if not isinstance(value, list) or len(value) != 2:
-            raise ConfigError(f"{path}: {key}: expected [lower, upper], got {value!r}")
+            raise ConfigError(f"{path}: {key}: expected [lower, upper] or [lower, upper, log], got {value!r}")
         a, b = (number(str(path), f"{key}[{i}]", v, signed=True) for i, v in enumerate(value))
         if not a < b:
             raise ConfigError(f"{path}: {key}: lower {a:g} must be below upper {b:g}")
+        if scale == "log" and a <= 0:
+            raise ConfigError(f"{path}: {key}: a log scale needs a lower bound above 0, got {a:g}")
         for v in (a, b):
             why = spec.check(v)
             if why:
                 raise ConfigError(f"{path}: {key}: {why}")
-        keys.append(key)
-        names.append(spec.name)
-        lo.append(a)
-        hi.append(b)
-    if not keys:
+        entries.append((spec, a, b, scale))
+    if patterns:
+        chosen = set()
+        for pat in patterns:
+            hit = [n for n in specs if fnmatch.fnmatchcase(n, pat)]
+            if not hit:
+                known = [p.name for p in PARAMS if fnmatch.fnmatchcase(p.name, pat)]
+                raise ConfigError(f"--params: {pat!r} matches no tunable parameter of {controller}"
+                                  + (f" ({', '.join(known)} cannot be tuned for it)" if known else "")
+                                  + f"; tunable: {', '.join(specs)}")
+            chosen.update(hit)
+        have = {e[0].name for e in entries}
+        missing = [n for n in specs if n in chosen and n not in have]
+        if missing:
+            raise ConfigError(f"{path}: no bounds for {', '.join(missing)}: add e.g. `{missing[0]}: [lower, upper]`")
+        entries = [e for e in entries if e[0].name in chosen]
+    else:
+        entries = [e for e in entries if e[0].section == controller]
+    if not entries:
         raise ConfigError(f"{path}: no parameters to tune")
-    return Space(tuple(keys), tuple(names), tuple(lo), tuple(hi))
+    names = [e[0].name for e in entries]
+    if len(set(names)) != len(names):
+        dup = next(n for n in names if names.count(n) > 1)
+        raise ConfigError(f"{path}: {dup}: bounds given twice")
+    scales = tuple(e[3] for e in entries)
+    return Space(tuple(e[0].key for e in entries), tuple(names), tuple(e[1] for e in entries),
+                 tuple(e[2] for e in entries), scales if "log" in scales else ())
+
+
+def parse_fixed(controller: str, texts) -> dict:
+    """``NAME=VALUE`` strings (--set POS_REF_MODE=1) into {MAVLink name: value}, each checked
+    against its parameter's range; ConfigError naming a bad one."""
+    out = {}
+    for text in texts or ():
+        name, sep, value = text.partition("=")
+        name = name.strip()
+        if not sep:
+            raise ConfigError(f"--set: expected NAME=VALUE, got {text!r}")
+        spec = BY_NAME.get(name)
+        if spec is None:
+            raise ConfigError(f"--set: {name}: unknown parameter")
+        if spec.section in CONTROLLERS and spec.section != controller:
+            raise ConfigError(f"--set: {name}: a gain of {spec.section}, not of {controller}")
+        if name == "CTRL_TYPE":
+            raise ConfigError("--set: CTRL_TYPE: the law is --controller")
+        try:
+            v = float(value)
+        except ValueError:
+            raise ConfigError(f"--set: {name}: {value!r} is not a number") from None
+        why = spec.check(v)
+        if why:
+            raise ConfigError(f"--set: {why}")
+        out[name] = f32(v) if spec.type == REAL32 else v
+    return out
 
 
 def fitness(summary: dict) -> float:
-    """Total IAE of a completed mission; a crash, divergence or early touchdown adds PENALTY."""
-    iae = summary["iae"] if np.isfinite(summary["iae"]) else 0.0
-    return float(iae if summary["completed"] else PENALTY + iae)
+    """The paper's fitness: total IAE of a completed mission; a crash, divergence or early
+    touchdown adds PENALTY (gcs.objective.Objective's default)."""
+    return Objective().score(summary)
 
 
 FIRST_INSTANCE = FIRST_CAMPAIGN_INSTANCE   # local campaign pairs claim their instances from here up
 
 
 class Worker:
-    """One persistent pair and its link; restarted when it dies or hangs."""
+    """One persistent pair and its link; restarted when it dies or hangs. ``vehicle``: the
+    vehicle file the simulator flies (a scenario; None: its default), ``cpu``: the CPU its pair
+    runs on (-1: the one its instance gets)."""
 
     def __init__(self, index: int, controller: str, mission: Mission, log_dir: Path,
-                 first_instance: int = FIRST_INSTANCE, log=None):
+                 first_instance: int = FIRST_INSTANCE, log=None, vehicle: str | None = None, cpu: int | None = -1):
         self.index, self.controller, self.mission, self.log_dir = index, controller, mission, log_dir
-        self.first_instance, self.log = first_instance, log
+        self.first_instance, self.log, self.vehicle, self.cpu = first_instance, log, vehicle, cpu
         self.pair = None
         self.link = None
         self.claim = None
@@ -107,9 +203,12 @@ class Worker:
     def start(self) -> None:
         instance, self.claim = claim_instance(self.first_instance + self.index)   # consecutive: one CPU each
         if self.log is not None:
-            print(f"tune: worker {self.index} flies on instance {instance}", file=self.log, flush=True)
+            on = f" ({self.vehicle})" if self.vehicle else ""
+            print(f"tune: worker {self.index} flies on instance {instance}{on}", file=self.log, flush=True)
+        vehicle = ("--vehicle", str(self.vehicle)) if self.vehicle else ()
         self.pair = Pair(instance, self.controller, self.mission.start_ned, 0.0, self.log_dir / f"w{self.index}",
-                         sim_args=("--exit-with-parent",), fc_args=("--exit-with-parent",)).start()
+                         sim_args=("--exit-with-parent", *vehicle), fc_args=("--exit-with-parent",),
+                         cpu=self.cpu).start()
         self.link = Link(self.pair.url, timeout_s=20)
         self.link.set_param("FS_TIME_MAX", CAMPAIGN_FS_TIME_MAX_S)
         self.uploaded = False
@@ -126,8 +225,8 @@ class Worker:
             self.claim = None
 
     def fly(self, params: dict, timeout_s: float, keep_data: bool = False):
-        """One trial: its summary (indices, outcome, gains flown), or with ``keep_data``
-        (summary, log array, log metadata). The FC's log file is removed either way."""
+        """One trial: its summary (indices per axis, outcome, metrics, gains flown), or with
+        ``keep_data`` (summary, log array, log metadata). The FC's log file is removed either way."""
         try:
             if self.pair is None or self.link is None or not self.pair.alive():
                 self.stop()
@@ -138,37 +237,44 @@ class Worker:
             self.stop()   # a pair in an unknown state is not reused: the next trial starts a fresh one
             raise
         self.uploaded = True
+        summary["metrics"] = flightlog.flight_metrics(data)
         path = summary.pop("fc_log")
         meta = flightlog.read(path)[1] if keep_data else None
         _remove_log(path)
         if keep_data:
             return summary, data, meta
-        summary.pop("per_axis")
         return summary
 
 
 class LocalPool:
-    """Trials on ``workers`` persistent pairs on this machine, one thread per pair."""
+    """Trials on ``workers`` threads on this machine, each with a persistent pair per scenario
+    (``vehicles``: the simulator's vehicle file of each, None its default); a thread's pairs
+    share one CPU, as only one of them flies at a time."""
 
     def __init__(self, controller: str, mission: Mission, workers: int, log_dir: Path,
-                 first_instance: int = FIRST_INSTANCE, log=None):
+                 first_instance: int = FIRST_INSTANCE, log=None, vehicles=(None,)):
         self.log_dir = log_dir
-        self.workers = [Worker(k, controller, mission, log_dir, first_instance, log) for k in range(workers)]
+        n = len(vehicles)
+        self.workers = [[Worker(k * n + s, controller, mission, log_dir, first_instance, log, v,
+                                cpu=-1 if n == 1 else cpu_for(first_instance + k))
+                         for s, v in enumerate(vehicles)] for k in range(workers)]
 
     def fly(self, trials: list, timeout_s: float, on_result) -> None:
-        """Fly ``trials`` [(key, params)], calling ``on_result(key, summary)`` as each lands;
-        a trial failing TRIAL_RETRIES + 1 times stops the rest and raises CampaignError."""
+        """Fly ``trials`` [(key, params)], key (iteration, particle, scenario), calling
+        ``on_result(key, summary)`` as each lands; a trial failing TRIAL_RETRIES + 1 times
+        stops the rest and raises CampaignError."""
         jobs: queue.Queue = queue.Queue()
         for t in trials:
             jobs.put(t)
         errors: list = []
 
-        def work(w: Worker):
+        def work(pairs: list):
             while not errors:
                 try:
                     key, params = jobs.get_nowait()
                 except queue.Empty:
                     return
+                w = pairs[key[2]]
                 for attempt in range(TRIAL_RETRIES + 1):
                     try:
                         s = w.fly(params, timeout_s)
@@ -187,13 +293,19 @@ class LocalPool:
         if errors:
             raise errors[0]
 
-    def fly_with_data(self, params: dict, timeout_s: float):
-        return self.workers[0].fly(params, timeout_s, keep_data=True)
+    def fly_with_data(self, params: dict, timeout_s: float, scenario: int = 0):
+        return self.workers[0][scenario].fly(params, timeout_s, keep_data=True)
 
     def close(self) -> None:
-        for w in self.workers:
-            w.stop()
+        for pairs in self.workers:
+            for w in pairs:
+                w.stop()
         shutil.rmtree(self.log_dir, ignore_errors=True)
+
+
+def _key(rec: dict) -> tuple:
+    """A trial's place: (iteration, particle, scenario); logs of one scenario have no scenario field."""
+    return rec["iteration"], rec["particle"], rec.get("scenario", 0)
 
 
 class TrialLog:
@@ -210,7 +322,7 @@ class TrialLog:
                     continue
                 try:
                     rec = json.loads(line)
-                    self.done[(rec["iteration"], rec["particle"])] = rec
+                    self.done[_key(rec)] = rec
                 except (ValueError, KeyError):
                     if n == len(lines):
                         # a trial cut off mid-write by a kill: drop its bytes (the next record
@@ -227,7 +339,7 @@ class TrialLog:
             self._f.write(json.dumps(rec, sort_keys=True) + "\n")
             self._f.flush()
             os.fsync(self._f.fileno())
-            self.done[(rec["iteration"], rec["particle"])] = rec
+            self.done[_key(rec)] = rec
 
     def close(self) -> None:
         self._f.close()
@@ -264,17 +376,48 @@ class Progress:
             print(file=self.stream, flush=True)
 
 
+@dataclass(frozen=True)
+class Scenario:
+    """A vehicle file the simulator flies in a robust campaign (the FC keeps its own model)."""
+
+    file: str
+    sha256: str
+
+    @classmethod
+    def load(cls, path) -> "Scenario":
+        from quadlib.vehicle import load_vehicle
+
+        load_vehicle(path)   # refused here, in one line naming file and key, not by a pair later
+        return cls(str(Path(path).resolve()), hashlib.sha256(Path(path).read_bytes()).hexdigest())
+
+    @property
+    def name(self) -> str:
+        return Path(self.file).stem
+
+
 def run(controller: str, mission: Mission, space: Space, cfg: PSOConfig, out: Path, workers: int = 1,
         resume: bool = False, trial_timeout_s: float = 120.0, progress=True, pool=None,
-        first_instance: int = FIRST_INSTANCE) -> dict:
+        first_instance: int = FIRST_INSTANCE, objective: Objective = Objective(), scenarios=(),
+        fixed: dict | None = None) -> dict:
     """The campaign; trials fly on ``pool`` (a LocalPool or gcs.cluster.DaskPool), by
     default on ``workers`` local pairs claiming instances from ``first_instance`` up. The
     pool only flies: the swarm, the trial log and every decision stay here, so the result
-    does not depend on where trials ran. A wrong --out/--resume, or a trial log of another
-    campaign, is a ConfigError (the user's input); a campaign that cannot fly, CampaignError."""
+    does not depend on where trials ran. Each candidate flies once per scenario (Scenario;
+    none: the simulator's default vehicle) with the ``fixed`` parameters as well as its own,
+    and scores ``objective.combine`` of its flights' ``objective.score``. A wrong
+    --out/--resume, or a trial log of another campaign, is a ConfigError (the user's input);
+    a campaign that cannot fly, CampaignError."""
     out.mkdir(parents=True, exist_ok=True)
-    spec = {"controller": controller, "mission": mission.source, "space": asdict(space), "pso": asdict(cfg),
+    fixed = dict(fixed or {})
+    spec = {"controller": controller, "mission": mission.source, "space": space.describe(), "pso": asdict(cfg),
             "penalty": PENALTY}
+    # what the paper's campaign does not have is recorded only when used: earlier campaigns resume
+    if objective != Objective():
+        spec["objective"] = asdict(objective)
+    if scenarios:   # by name and content: the same files elsewhere resume the same campaign
+        spec["scenarios"] = [{"name": sc.name, "sha256": sc.sha256} for sc in scenarios]
+    if fixed:
+        spec["fixed"] = fixed
     spec_path = out / "campaign.json"
     if spec_path.exists():
         if not resume:
@@ -284,45 +427,62 @@ def run(controller: str, mission: Mission, space: Space, cfg: PSOConfig, out: Pa
     else:
         spec_path.write_text(json.dumps(spec, indent=2, sort_keys=True) + "\n")
     log = TrialLog(out / "trials.jsonl")
-    pso = PSO(space.lower, space.upper, cfg)
+    pso = PSO(*space.search_bounds(), cfg)
     swarm = pso.start()
+    n_sc = max(1, len(scenarios))
     total = cfg.particles * cfg.iterations
-    bar = Progress(total, len(log.done)) if progress else None
+    bar = Progress(total * n_sc, len(log.done)) if progress else None
     pool = pool or LocalPool(controller, mission, workers, out / "fc-logs", first_instance,
-                             log=sys.stderr if progress else None)
+                             log=sys.stderr if progress else None,
+                             vehicles=tuple(sc.file for sc in scenarios) or (None,))
     flown = 0
+    scores: dict = {}   # (iteration, particle) → the candidate's fitness over its scenarios
     try:
         for it in range(cfg.iterations):
-            params = [space.params(x) for x in swarm.x]
+            params = [{**fixed, **space.params(x)} for x in swarm.x]
             for j in range(cfg.particles):
-                rec = log.done.get((it, j))
-                if rec is not None and rec["params"] != params[j]:
-                    raise ConfigError(f"{out}/trials.jsonl: trial ({it}, {j}) was flown with other gains: "
-                                        "the log belongs to another campaign")
-            todo = [((it, j), params[j]) for j in range(cfg.particles) if (it, j) not in log.done]
+                for sc in range(n_sc):
+                    rec = log.done.get((it, j, sc))
+                    if rec is not None and rec["params"] != params[j]:
+                        raise ConfigError(f"{out}/trials.jsonl: trial ({it}, {j}) was flown with other gains: "
+                                          "the log belongs to another campaign")
+            todo = [((it, j, sc), params[j]) for j in range(cfg.particles) for sc in range(n_sc)
+                    if (it, j, sc) not in log.done]
 
             def landed(key, summary, it=it):
-                log.append({"iteration": key[0], "particle": key[1], "params": params[key[1]],
-                            "fitness": fitness(summary), "summary": summary})
+                rec = {"iteration": key[0], "particle": key[1], "params": params[key[1]],
+                       "fitness": objective.score(summary), "summary": summary}
+                if scenarios:
+                    rec["scenario"] = key[2]
+                log.append(rec)
                 if bar:
-                    bar.update(len(log.done), min(swarm.g_fit, _best(log)), it + 1, cfg.iterations)
+                    bar.update(len(log.done), min(swarm.g_fit, _best(log) if n_sc == 1 else swarm.g_fit),
+                               it + 1, cfg.iterations)
             pool.fly(todo, trial_timeout_s, landed)
             flown += len(todo)
-            pso.tell(swarm, [log.done[(it, j)]["fitness"] for j in range(cfg.particles)])
+            fits = []
+            for j in range(cfg.particles):
+                scores[(it, j)] = objective.combine([log.done[(it, j, sc)]["fitness"] for sc in range(n_sc)])
+                fits.append(scores[(it, j)])
+            pso.tell(swarm, fits)
             if bar:
                 bar.update(len(log.done), swarm.g_fit, it + 1, cfg.iterations, iteration_done=True)
-        best_rec = min(log.done.values(), key=lambda r: (r["fitness"], r["iteration"], r["particle"]))
-        _fly_best(pool, best_rec, out / "best", trial_timeout_s)
+        best_it, best_j = min(scores, key=lambda k: (scores[k], k[0], k[1]))
+        best_rec = log.done[(best_it, best_j, 0)]
+        _fly_best(pool, best_rec, out / "best", trial_timeout_s, objective)
     finally:
         pool.close()
         log.close()
         if bar:
             bar.close()
-    (out / "best.yaml").write_text(f"# best of {total} trials, total IAE {swarm.g_fit:.17g}\n"
+    (out / "best.yaml").write_text(f"# best of {total} trials, {objective.describe()} {swarm.g_fit:.17g}\n"
                                    + yaml.safe_dump(gains_file(controller, best_rec["summary"]["gains"]),
                                                     sort_keys=False))
     result = {"controller": controller, "best_fitness": swarm.g_fit, "best_params": space.params(swarm.g),
               "convergence": swarm.history, "trials": total, "trials_flown_now": flown}
+    if objective != Objective() or scenarios or fixed:
+        result.update(objective=objective.describe(), fixed=fixed,
+                      scenarios={sc.name: log.done[(best_it, best_j, k)]["fitness"] for k, sc in enumerate(scenarios)})
     (out / "result.json").write_text(json.dumps(result, indent=2) + "\n")
     from gcs import plots
     plots.convergence({controller: swarm.history}, out / "convergence.png")
@@ -342,12 +502,12 @@ def gains_file(controller: str, flown: dict) -> dict:
     return out
 
 
-def _fly_best(pool, rec: dict, out: Path, timeout_s: float) -> None:
-    """Fly the best trial again for its log and figures; it must score the same."""
-    summary, data, meta = pool.fly_with_data(rec["summary"]["gains"], timeout_s)
+def _fly_best(pool, rec: dict, out: Path, timeout_s: float, objective: Objective) -> None:
+    """Fly the best trial again (on the first scenario) for its log and figures; it must score the same."""
+    summary, data, meta = pool.fly_with_data({**rec["summary"]["gains"], **rec["params"]}, timeout_s)
     flying.write_outputs(out, summary, data, meta)
-    if fitness(summary) != rec["fitness"]:
-        raise CampaignError(f"the best trial re-flown scored {fitness(summary)!r}, not {rec['fitness']!r}: "
+    if objective.score(summary) != rec["fitness"]:
+        raise CampaignError(f"the best trial re-flown scored {objective.score(summary)!r}, not {rec['fitness']!r}: "
                             "flights are not repeating")
 
 

@@ -41,38 +41,49 @@ def code_fingerprint() -> str:
     return h.hexdigest()
 
 
-def _worker(controller: str, mission: Mission) -> Worker:
-    """This thread's pair on this Dask worker, (re)made for the campaign's controller and mission."""
-    w = getattr(_local, "worker", None)
-    if w is None or w.controller != controller or w.mission != mission:
-        if w is not None:
+def _worker(controller: str, mission: Mission, vehicle_text: str | None = None) -> Worker:
+    """This thread's pair on this Dask worker for the campaign's controller, mission and
+    scenario (the vehicle file's text, written here; None: the simulator's default): one
+    pair per scenario, the thread's pairs remade when the controller or mission changes."""
+    pairs = getattr(_local, "pairs", None)
+    if pairs is None or pairs["campaign"] != (controller, mission):
+        for w in (pairs or {}).get("workers", {}).values():
             w.stop()
+        pairs = _local.pairs = {"campaign": (controller, mission), "workers": {}}
+    w = pairs["workers"].get(vehicle_text)
+    if w is None:
         with _index_lock:
             index = next(_index)
-        w = Worker(index, controller, mission, Path(tempfile.mkdtemp(prefix="quadtune-dask-")))
-        _local.worker = w
+        log_dir = Path(tempfile.mkdtemp(prefix="quadtune-dask-"))
+        vehicle = None
+        if vehicle_text is not None:
+            vehicle = log_dir / "vehicle.yaml"
+            vehicle.write_text(vehicle_text)
+        w = pairs["workers"][vehicle_text] = Worker(index, controller, mission, log_dir, vehicle=vehicle)
     return w
 
 
 def fly_trial(controller: str, mission: Mission, params: dict, timeout_s: float, fingerprint: str,
-              keep_data: bool = False):
-    """Runs on a Dask worker: one trial on this thread's pair, as Worker.fly."""
+              keep_data: bool = False, vehicle_text: str | None = None):
+    """Runs on a Dask worker: one trial on this thread's pair for its scenario, as Worker.fly."""
     if fingerprint != code_fingerprint():
         raise CampaignError("this Dask worker runs different quadtune code from the client: "
                             "install the same version on every machine")
-    return _worker(controller, mission).fly(params, timeout_s, keep_data)
+    return _worker(controller, mission, vehicle_text).fly(params, timeout_s, keep_data)
 
 
 class DaskPool:
     """The campaign's pool (as gcs.campaign.LocalPool) backed by a Dask scheduler."""
 
     def __init__(self, address: str, controller: str, mission: Mission,
-                 connect_timeout_s: float = CONNECT_TIMEOUT_S):
+                 connect_timeout_s: float = CONNECT_TIMEOUT_S, vehicles=(None,)):
         try:
             from distributed import Client
         except ImportError:
             raise CampaignError("--scheduler needs Dask: pip install 'quadtune[cluster]'") from None
         self.controller, self.mission = controller, mission
+        # each scenario's vehicle file travels as its text: a worker machine need not have it
+        self.vehicles = [None if v is None else Path(v).read_text() for v in vehicles]
         self.fingerprint = code_fingerprint()
         try:
             self.client = Client(address, timeout=connect_timeout_s, set_as_default=False)
@@ -83,9 +94,9 @@ class DaskPool:
     def threads(self) -> int:
         return sum(self.client.nthreads().values())
 
-    def _submit(self, params: dict, timeout_s: float, keep_data: bool, name: str):
+    def _submit(self, params: dict, timeout_s: float, keep_data: bool, name: str, scenario: int = 0):
         return self.client.submit(fly_trial, self.controller, self.mission, params, timeout_s, self.fingerprint,
-                                  keep_data, pure=False, retries=TRIAL_RETRIES,
+                                  keep_data, self.vehicles[scenario], pure=False, retries=TRIAL_RETRIES,
                                   key=f"quadtune-{name}-{uuid.uuid4().hex}")
 
     def fly(self, trials: list, timeout_s: float, on_result) -> None:
@@ -93,7 +104,8 @@ class DaskPool:
         failed for good is raised once the others have landed, so none is lost."""
         from distributed import as_completed
 
-        futures = {self._submit(params, timeout_s, False, f"trial-{key[0]}-{key[1]}"): key for key, params in trials}
+        futures = {self._submit(params, timeout_s, False, f"trial-{key[0]}-{key[1]}-{key[2]}", key[2]): key
+                   for key, params in trials}
         error = None
         for fut in as_completed(futures, loop=self.client.loop):
             key = futures[fut]

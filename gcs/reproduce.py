@@ -17,6 +17,7 @@ import yaml
 
 from gcs import campaign, missionfile
 from gcs import fly as flying
+from gcs.objective import Objective
 from gcs.pso import PSOConfig
 from quadlib import flightlog
 from quadlib.config import load_yaml_mapping
@@ -52,27 +53,62 @@ def say(text: str) -> None:
     print(text, file=sys.stderr, flush=True)
 
 
-def campaign_dir(out: Path, controller: str, seed: int) -> Path:
-    return out / "campaigns" / f"{controller}-seed{seed}"
+# The fair-comparison study (issue 16): three protocols, each 3 laws x 5 seeds x 10 x 50.
+#   a  the paper's, as written: the law's own gains in gcs/bounds/<law>.yaml, kp = 2, kd = 1
+#      and the 30 rad/s command filter fixed, fitness total IAE;
+#   b  each law tuned jointly with its outer loop and command filter (POS_KP, POS_KD,
+#      POS_FILT_W, bounds in the same files), fitness total IAE;
+#   c  (b) with physical limits instead of narrow gain ranges (gcs/bounds/<law>-physical.yaml:
+#      every gain over decades in log10; tilt <= 0.5 rad, tilt rate <= 3 rad/s, no rotor
+#      saturation) and robust fitness: the mean of the nominal flight's and that of a vehicle
+#      with everything off at once (COMBINED); the robustness table flies each alone.
+# All three use the command filter for the attitude references' derivatives (POS_REF_MODE 0).
+OUTER_PARAMS = ("POS_KP", "POS_KD", "POS_FILT_W")
+LAW_GLOBS = {"smc": "SMC_*", "backstepping": "BS_*", "pid": "PID_*_?"}   # PID_N is not tuned (Table 1)
+PHYSICAL_LIMITS = (("tilt", 0.5), ("tilt_rate", 3.0), ("saturation", 0.0))
+ROBUST_FITNESS = ("nominal", "all-off")   # scenario slugs (SCENARIOS, COMBINED below): everything off at once
+PROTOCOLS = ("a", "b", "c")
+PROTOCOL_TEXT = {"a": "the paper's protocol (law gains only; kp 2, kd 1, 30 rad/s filter fixed)",
+                 "b": "each law with its outer loop and command filter tuned with it",
+                 "c": "(b) with physical limits and robust fitness"}
+
+
+def campaign_dir(out: Path, controller: str, seed: int, protocol: str = "a") -> Path:
+    return out / ("campaigns" if protocol == "a" else f"campaigns-{protocol}") / f"{controller}-seed{seed}"
+
+
+def protocol_setup(out: Path, controller: str, protocol: str):
+    """(space, objective, scenarios) of one protocol for one law."""
+    if protocol == "a":
+        return campaign.load_bounds(controller), Objective(), ()
+    globs = (LAW_GLOBS[controller], *OUTER_PARAMS)
+    if protocol == "b":
+        return campaign.load_bounds(controller, None, globs), Objective(), ()
+    space = campaign.load_bounds(controller, campaign.BOUNDS_DIR / f"{controller}-physical.yaml", globs)
+    scenarios = tuple(campaign.Scenario.load(scenario_vehicle(out, slug, _DIST[slug])) for slug in ROBUST_FITNESS)
+    return space, Objective(limits=PHYSICAL_LIMITS), scenarios
 
 
 def run_campaigns(out: Path, controllers, seeds, workers: int, scheduler: str | None = None,
-                  pso: dict = PAPER_PSO) -> dict:
-    """Each (controller, seed) campaign not yet finished in ``out``; returns wall seconds per campaign run now."""
+                  pso: dict = PAPER_PSO, protocols=("a",)) -> dict:
+    """Each (protocol, controller, seed) campaign not yet finished in ``out``; returns wall
+    seconds per campaign run now."""
     mission = missionfile.load(MISSION)
-    todo = [(c, s) for c in controllers for s in seeds if not (campaign_dir(out, c, s) / "result.json").exists()]
+    todo = [(p, c, s) for p in protocols for c in controllers for s in seeds
+            if not (campaign_dir(out, c, s, p) / "result.json").exists()]
     timing = {}
-    for k, (c, s) in enumerate(todo, start=1):
-        d = campaign_dir(out, c, s)
-        say(f"[campaign {k}/{len(todo)}] {c} seed {s} -> {d}")
+    for k, (p, c, s) in enumerate(todo, start=1):
+        d = campaign_dir(out, c, s, p)
+        say(f"[campaign {k}/{len(todo)}] protocol {p}: {c} seed {s} -> {d}")
+        space, goal, scenarios = protocol_setup(out, c, p)
         pool = None
         if scheduler:
             from gcs import cluster
-            pool = cluster.DaskPool(scheduler, c, mission)
+            pool = cluster.DaskPool(scheduler, c, mission, vehicles=tuple(sc.file for sc in scenarios) or (None,))
         t0 = time.monotonic()
-        campaign.run(c, mission, campaign.load_bounds(c), PSOConfig(**pso, seed=s), d, workers,
-                     resume=(d / "campaign.json").exists(), pool=pool)
-        timing[f"{c}-seed{s}"] = time.monotonic() - t0
+        campaign.run(c, mission, space, PSOConfig(**pso, seed=s), d, workers,
+                     resume=(d / "campaign.json").exists(), pool=pool, objective=goal, scenarios=scenarios)
+        timing[f"{c}-seed{s}" if p == "a" else f"{p}/{c}-seed{s}"] = time.monotonic() - t0
     return timing
 
 
@@ -87,6 +123,13 @@ def best_summary(out: Path, controller: str, seed: int) -> dict:
 def best_seed(out: Path, controller: str, seeds) -> int:
     """The seed whose campaign found the lowest total IAE (the lowest seed on a tie)."""
     return min(seeds, key=lambda s: (best_summary(out, controller, s)["iae"], s))
+
+
+# The robust fitness's off-nominal vehicle: mass and inertia off and the wind at once.
+COMBINED = ("all-off", "true mass and inertia +20 %, 2 m/s wind, 0.5 m/s gusts, state noise",
+            {"true_mass_scale": 1.2, "true_inertia_scale": 1.2,
+             **{k: v for slug, _, d in SCENARIOS if slug in ("wind", "noise") for k, v in d.items()}})
+_DIST = {slug: dist for slug, _, dist in (*SCENARIOS, COMBINED)}
 
 
 def scenario_vehicle(out: Path, slug: str, disturbances: dict) -> Path:

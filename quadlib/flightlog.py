@@ -66,3 +66,25 @@ def log_indices(data: np.ndarray) -> dict:
     yaw_err = np.angle(np.exp(1j * (data[:, COL["psi_rad"]] - data[:, COL["psid_rad"]])))
     out["yaw"] = indices(t, yaw_err)
     return out
+
+
+def flight_metrics(data: np.ndarray) -> dict:
+    """What a campaign may score or limit besides the indices, from one flight's log:
+    the largest tilt acos(cos φ cos θ) (rad) and tilt rate √(p² + q²) (rad/s), the fraction of
+    control periods with a rotor command at 0 or at Ω_max (saturated), the control effort —
+    the mean over the flight of Σ_j ċ_j² with c_j = Ω_j/Ω_max and ċ by finite difference
+    (1/s²; chattering makes it large) — and the 3-D position RMSE (m) over the flight."""
+    if len(data) == 0:
+        return {"tilt_max_rad": 0.0, "tilt_rate_max_rad_s": 0.0, "saturated": 0.0, "effort": 0.0, "rmse_3d_m": 0.0}
+    c = data[:, [COL["c1"], COL["c2"], COL["c3"], COL["c4"]]]
+    tilt = np.arccos(np.clip(np.cos(data[:, COL["phi_rad"]]) * np.cos(data[:, COL["theta_rad"]]), -1.0, 1.0))
+    rate = np.hypot(data[:, COL["p_rad_s"]], data[:, COL["q_rad_s"]])
+    if len(data) > 1:
+        rates = np.diff(c, axis=0) / np.diff(data[:, COL["t_s"]])[:, None]
+        effort = float(np.mean(np.sum(rates * rates, axis=1)))
+    else:
+        effort = 0.0
+    err = data[:, [COL["x_m"], COL["y_m"], COL["z_m"]]] - data[:, [COL["xd_m"], COL["yd_m"], COL["zd_m"]]]
+    return {"tilt_max_rad": float(np.max(tilt)), "tilt_rate_max_rad_s": float(np.max(rate)),
+            "saturated": float(np.mean(np.any((c <= 0.0) | (c >= 1.0), axis=1))), "effort": effort,
+            "rmse_3d_m": float(np.sqrt(np.mean(np.sum(err * err, axis=1))))}

@@ -13,3 +13,8 @@ D_psi: [0.005, 0.5]     # N*m*s/rad: damping ratio 76.9 D / (2 w_n) from 0.15 to
 P_z: [0.5, 20.0]        # N/m: w_n = sqrt(P/m) from 0.9 to 5.5 rad/s; 20 N/m asks full thrust margin (6.4 N) at 0.3 m
 I_z: [0.0, 10.0]        # N/(m*s): 0 = none (the feed-forward holds the weight); up to a zero at 0.5 rad/s
 D_z: [0.2, 10.0]        # N*s/m: damping ratio D / (2 m w_n) from 0.17 (bottom P) to 1.4 (top P)
+# The shared outer loop and the attitude-command filter, tuned only when asked for by name
+# (`gcs tune --params ... POS_KP POS_KD POS_FILT_W`); the paper keeps kp = 2, kd = 1 fixed.
+POS_KP: [0.5, 25.0]      # 1/s^2: s^2 + kd s + kp, w_n = sqrt(kp) from 0.7 to 5 rad/s, below the attitude loops
+POS_KD: [0.5, 10.0]      # 1/s: damping ratio kd / (2 w_n) up to 1 at the top kp
+POS_FILT_W: [10.0, 200.0]  # rad/s: lag 2/w from 200 ms to 10 ms; 200 rad/s is a quarter of 250 Hz's Nyquist
