@@ -16,7 +16,6 @@ the vehicle, a link or pair that failed, a port in use); 2 bad usage or a bad in
 from __future__ import annotations
 
 import argparse
-import dataclasses
 import json
 import math
 import os
@@ -29,7 +28,6 @@ from quadlib.config import ConfigError
 from quadlib.params import CONTROLLERS
 from quadlib.indices import INDEX_NAMES
 
-PACKAGE_DIR = Path(__file__).resolve().parent
 DEFAULT_MISSION = "missions/figure8.yaml"     # shipped in the package too (gcs/missions/)
 DEFAULT_CONTROLLER = "smc"
 
@@ -89,15 +87,9 @@ def _version() -> str:
 
 
 def _mission(path: str):
-    """The mission file at ``path``; a relative path that does not exist from here but
-    names a mission shipped with the package (``missions/figure8.yaml``) is read from
-    there, keeping the name it was given (campaigns record it, and --resume compares it)."""
     from gcs import missionfile
 
-    p = Path(path)
-    if not p.is_absolute() and not p.exists() and (PACKAGE_DIR / p).is_file():
-        return dataclasses.replace(missionfile.load(PACKAGE_DIR / p), source=str(path))
-    return missionfile.load(p)
+    return missionfile.load_named(path)
 
 
 def _controller_and_gains(args) -> tuple[str, dict]:
@@ -315,6 +307,12 @@ def cmd_reproduce(args) -> int:
     if bad:
         print(f"gcs: --controllers: unknown {', '.join(bad)} (choose from {', '.join(CONTROLLERS)})", file=sys.stderr)
         return EXIT_USAGE
+    protocols = tuple(args.protocols.split(","))
+    bad = [p for p in protocols if p not in reproduce.PROTOCOLS]
+    if bad:
+        print(f"gcs: --protocols: unknown {', '.join(bad)} (choose from {', '.join(reproduce.PROTOCOLS)})",
+              file=sys.stderr)
+        return EXIT_USAGE
     committed = Path(args.results)
     if args.check:
         diffs = reproduce.check(committed, controllers)
@@ -331,7 +329,7 @@ def cmd_reproduce(args) -> int:
     t0 = time.monotonic()
     try:
         r = reproduce.reproduce(out, args.workers or os.cpu_count() or 1, controllers, seeds, args.scheduler,
-                                dict(particles=args.particles, iterations=args.iterations))
+                                dict(particles=args.particles, iterations=args.iterations), protocols)
     except KeyboardInterrupt:
         print(f"gcs: interrupted; run the same command again to continue (finished work is kept in {out}/)",
               file=sys.stderr)
@@ -463,6 +461,9 @@ def parser() -> argparse.ArgumentParser:
     s.add_argument("--scheduler", metavar="URL", help="fly the campaigns on a Dask cluster (see tune)")
     s.add_argument("--particles", type=_positive_int, default=10, help="the paper's 10 (smaller: smoke tests)")
     s.add_argument("--iterations", type=_positive_int, default=50, help="the paper's 50 (smaller: smoke tests)")
+    s.add_argument("--protocols", default="a,b,c", help="the study's protocols, comma-separated: a the paper's "
+                   "(always run), b outer loop and filter tuned with each law, c b with physical limits and robust "
+                   "fitness (README Results)")
     s.add_argument("--check", action="store_true", help="only re-fly the committed seed-0 best gains and compare")
     s.add_argument("--results", default="results", metavar="DIR", help="the committed results")
     s.set_defaults(func=cmd_reproduce)

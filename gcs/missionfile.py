@@ -254,3 +254,17 @@ def export_waypoints(m: Mission, path: Path) -> None:
                                + [repr(float(v)) for v in (it.param1, it.param2, it.param3, it.param4)]
                                + [x, y, repr(float(it.z)), str(it.autocontinue)]))
     Path(path).write_text("\n".join(lines) + "\n")
+
+
+def load_named(path) -> Mission:
+    """The mission file at ``path``; a relative path that does not exist from here but names
+    a mission shipped with the package (``missions/figure8.yaml``) is read from there, keeping
+    the name it was given (campaigns record it, and --resume compares it)."""
+    import dataclasses
+
+    p = Path(path)
+    shipped = Path(__file__).resolve().parent / p
+    if not p.is_absolute() and not p.exists() and shipped.is_file():
+        return dataclasses.replace(load(shipped), source=str(path))
+    return load(p)
+

@@ -24,7 +24,7 @@ from quadlib.config import load_yaml_mapping
 from quadlib.indices import INDEX_NAMES
 from quadlib.params import CONTROLLERS, OUTER_LOOP, section_params
 from quadlib.simlink import f32
-from quadlib.vehicle import DEFAULT_VEHICLE
+from quadlib.vehicle import DEFAULT_VEHICLE, load_vehicle
 
 MISSION = "missions/figure8.yaml"
 SEEDS = (0, 1, 2, 3, 4)
@@ -93,7 +93,7 @@ def run_campaigns(out: Path, controllers, seeds, workers: int, scheduler: str | 
                   pso: dict = PAPER_PSO, protocols=("a",)) -> dict:
     """Each (protocol, controller, seed) campaign not yet finished in ``out``; returns wall
     seconds per campaign run now."""
-    mission = missionfile.load(MISSION)
+    mission = missionfile.load_named(MISSION)
     todo = [(p, c, s) for p in protocols for c in controllers for s in seeds
             if not (campaign_dir(out, c, s, p) / "result.json").exists()]
     timing = {}
@@ -112,8 +112,8 @@ def run_campaigns(out: Path, controllers, seeds, workers: int, scheduler: str | 
     return timing
 
 
-def campaign_result(out: Path, controller: str, seed: int) -> dict:
-    return json.loads((campaign_dir(out, controller, seed) / "result.json").read_text())
+def campaign_result(out: Path, controller: str, seed: int, protocol: str = "a") -> dict:
+    return json.loads((campaign_dir(out, controller, seed, protocol) / "result.json").read_text())
 
 
 def best_summary(out: Path, controller: str, seed: int) -> dict:
@@ -145,7 +145,7 @@ def scenario_vehicle(out: Path, slug: str, disturbances: dict) -> Path:
 
 def fly_robustness(out: Path, controllers, seeds) -> dict:
     """Each controller's best gains on every scenario, two real processes per flight."""
-    mission = missionfile.load(MISSION)
+    mission = missionfile.load_named(MISSION)
     flights = {}
     for c in controllers:
         s = best_seed(out, c, seeds)
@@ -174,7 +174,7 @@ def _best_gains(out: Path, controller: str, seeds) -> dict:
 
 def fly_outer_loops(out: Path, controllers, seeds) -> dict:
     """{controller: {"kp/kd": summary}}: the best gains with each outer loop of OUTER_LOOPS."""
-    mission = missionfile.load(MISSION)
+    mission = missionfile.load_named(MISSION)
     res = {}
     for c in controllers:
         for kp, kd in OUTER_LOOPS:
@@ -228,6 +228,161 @@ def results(out: Path, controllers=CONTROLLERS, seeds=SEEDS) -> dict:
                                   **{k: flights[(c, slug)][k] for k in INDEX_NAMES}}
                            for slug, _, _ in SCENARIOS} for c in controllers},
     }
+
+
+# ---- the fair-comparison study (protocols a, b, c) --------------------------------------
+
+STUDY_SCENARIOS = (*SCENARIOS, COMBINED)
+
+
+def study_best_seed(out: Path, controller: str, seeds, protocol: str) -> int:
+    """The seed whose campaign reached the lowest fitness (the lowest seed on a tie)."""
+    return min(seeds, key=lambda s: (campaign_result(out, controller, s, protocol)["best_fitness"], s))
+
+
+def study_flights(out: Path, controllers, seeds, protocol: str) -> dict:
+    """{(controller, slug): summary} of each law's best gains under ``protocol`` flown on every
+    scenario of STUDY_SCENARIOS (two real processes per flight; the summary holds the flight's
+    metrics). Flights already made are kept."""
+    mission = missionfile.load_named(MISSION)
+    flights = {}
+    for c in controllers:
+        s = study_best_seed(out, c, seeds, protocol)
+        gains = json.loads((campaign_dir(out, c, s, protocol) / "best" / "summary.json").read_text())["gains"]
+        for slug, label, dist in STUDY_SCENARIOS:
+            d = out / "study" / protocol / f"{c}-{slug}"
+            if not (d / "summary.json").exists():
+                say(f"[study {protocol}] {c} (seed {s} gains): {label}")
+                vehicle = scenario_vehicle(out, slug, dist)
+                summary, data = flying.fly_on_new_pair(mission, c, gains, d / "fc-logs", 0.0,
+                                                       sim_args=("--vehicle", str(vehicle)))
+                summary["metrics"] = flightlog.flight_metrics(data)
+                if slug == "nominal":
+                    flying.write_outputs(d, summary, data)
+                    (d / "flight.csv").unlink()   # 2 MB a flight; the figures stay, a re-run re-flies it
+                else:
+                    flying.write_summary(d, summary)
+                shutil.rmtree(d / "fc-logs", ignore_errors=True)
+            flights[(c, slug)] = json.loads((d / "summary.json").read_text())
+    return flights
+
+
+def boundary_layer_offset(gains: dict, flight_time_s: float) -> float:
+    """SMC's altitude boundary-layer offset ε4/K4 · mg/(mg + σ4) (m), held over the flight: the
+    part of z's IAE it makes, offset × flight time (m·s)."""
+    v = load_vehicle(DEFAULT_VEHICLE)
+    mg = v.mass_kg * v.gravity_m_s2
+    e = gains["SMC_EPS4"] / gains["SMC_K4"] * mg / (mg + gains["SMC_SIG4"])
+    return e * flight_time_s
+
+
+def _on_space_bounds(out: Path, controller: str, seeds, protocol: str) -> dict:
+    space = protocol_setup(out, controller, protocol)[0]
+    counts = {}
+    for s in seeds:
+        gains = json.loads((campaign_dir(out, controller, s, protocol) / "best" / "summary.json").read_text())["gains"]
+        for name, lo, hi in zip(space.names, space.lower, space.upper):
+            side = "lower" if gains[name] == f32(lo) else "upper" if gains[name] == f32(hi) else None
+            if side:
+                counts.setdefault(name, {"lower": 0, "upper": 0})[side] += 1
+    return counts
+
+
+def study_law(out: Path, controller: str, seeds, protocol: str, flights: dict) -> dict:
+    bests = [json.loads((campaign_dir(out, controller, s, protocol) / "best" / "summary.json").read_text())
+             for s in seeds]
+    b = study_best_seed(out, controller, seeds, protocol)
+    nominal = flights[(controller, "nominal")]
+    per = nominal["per_axis"]
+
+    def ms(values):
+        return float(np.mean(values)), float(np.std(values, ddof=1)) if len(values) > 1 else 0.0
+    row = {
+        "best_seed": b,
+        "best_fitness": {str(s): campaign_result(out, controller, s, protocol)["best_fitness"] for s in seeds},
+        "best": {**{k: {"xy": per["x"][k] + per["y"][k], "z": per["z"][k], "total": per["total"][k]}
+                    for k in INDEX_NAMES}, **nominal["metrics"], "outcome": nominal["outcome"],
+                 "gains": nominal["gains"]},
+        "mean_std": {k: {"xy": ms([f["per_axis"]["x"][k] + f["per_axis"]["y"][k] for f in bests]),
+                         "z": ms([f["per_axis"]["z"][k] for f in bests]),
+                         "total": ms([f["per_axis"]["total"][k] for f in bests])} for k in INDEX_NAMES},
+        "on_bounds": _on_space_bounds(out, controller, seeds, protocol),
+        "robustness": {slug: {"outcome": flights[(controller, slug)]["outcome"],
+                              "iae": flights[(controller, slug)]["iae"],
+                              "rmse_3d_m": flights[(controller, slug)]["metrics"]["rmse_3d_m"]}
+                       for slug, _, _ in STUDY_SCENARIOS},
+    }
+    if controller == "smc":
+        off = boundary_layer_offset(nominal["gains"], nominal["flight_time_s"])
+        row["best"]["iae_without_offset"] = per["total"]["iae"] - off
+        row["best"]["offset_iae"] = off
+    return row
+
+
+def claims(study: dict) -> dict:
+    """{protocol: {index: laws ordered best first by the best flight's total}}; the paper
+    claims SMC < backstepping < PID on all four."""
+    out = {}
+    for p, r in study.items():
+        laws = r["laws"]
+        out[p] = {k: sorted(laws, key=lambda c: laws[c]["best"][k]["total"]) for k in INDEX_NAMES}
+    return out
+
+
+def study(out: Path, controllers, seeds, protocols) -> dict:
+    res = {}
+    for p in protocols:
+        flights = study_flights(out, controllers, seeds, p)
+        res[p] = {"protocol": PROTOCOL_TEXT[p], "references": "command filter (POS_REF_MODE 0)",
+                  "laws": {c: study_law(out, c, seeds, p, flights) for c in controllers}}
+    return {"protocols": res, "claims": claims(res)}
+
+
+def study_tables(st: dict, seeds=SEEDS) -> str:
+    """The fair-comparison section's tables in Markdown."""
+    parts = []
+    head = ("| protocol | law | best seed | total IAE | x–y IAE | z IAE | total without SMC's offset | "
+            "mean ± std total IAE | 3-D RMSE (mm) | saturated | max tilt (rad) |\n"
+            "|---|---|---:|---:|---:|---:|---:|---:|---:|---:|---:|")
+    rows = [head]
+    for p, r in st["protocols"].items():
+        for c, L in r["laws"].items():
+            b = L["best"]
+            m, sd = L["mean_std"]["iae"]["total"]
+            wo = _g(b["iae_without_offset"]) if "iae_without_offset" in b else "–"
+            rows.append(f"| {p if c == next(iter(r['laws'])) else ''} | {c} | {L['best_seed']} | {_g(b['iae']['total'])} "
+                        f"| {_g(b['iae']['xy'])} | {_g(b['iae']['z'])} | {wo} | {_g(m)} ± {_g(sd)} | "
+                        f"{1000 * b['rmse_3d_m']:.2f} | {100 * b['saturated']:.2f} % | {b['tilt_max_rad']:.3f} |")
+    parts.append("### Each protocol's best gains on the nominal figure-8\n\n" + "\n".join(rows))
+    idx = ["| index | " + " | ".join(f"protocol {p}" for p in st["claims"]) + " |",
+           "|---|" + "---|" * len(st["claims"])]
+    for k in INDEX_NAMES:
+        cells = []
+        for p, order in st["claims"].items():
+            o = order[k]
+            holds = o == ["smc", "backstepping", "pid"] if len(o) == 3 else None
+            cells.append(" < ".join(o) + ("" if holds is None else " (the paper's order)" if holds
+                                          else " (SMC first)" if o[0] == "smc" else ""))
+        idx.append(f"| {k.upper()} | " + " | ".join(cells) + " |")
+    parts.append("### Which law wins each index (best flights' totals, lower first)\n\n" + "\n".join(idx))
+    sc = [slug for slug, _, _ in STUDY_SCENARIOS]
+    rob = ["| protocol | law | " + " | ".join(sc) + " |", "|---|---|" + "---:|" * len(sc)]
+    for p, r in st["protocols"].items():
+        for c, L in r["laws"].items():
+            cells = []
+            for slug in sc:
+                f = L["robustness"][slug]
+                cells.append(f"{_g(f['iae'])}" + ("" if f["outcome"] == "COMPLETED" else f" ({f['outcome'].lower()})"))
+            rob.append(f"| {p if c == next(iter(r['laws'])) else ''} | {c} | " + " | ".join(cells) + " |")
+    parts.append("### Robustness: total IAE of each protocol's best gains per scenario\n\n" + "\n".join(rob))
+    bnd = ["| protocol | law | on a bound in the best of each seed (seeds at lower / upper) |", "|---|---|---|"]
+    for p, r in st["protocols"].items():
+        for c, L in r["laws"].items():
+            hits = L["on_bounds"]
+            bnd.append(f"| {p if c == next(iter(r['laws'])) else ''} | {c} | "
+                       + (", ".join(f"{k} ({v['lower']}/{v['upper']})" for k, v in hits.items()) or "none") + " |")
+    parts.append("### Parameters on their search bounds\n\n" + "\n".join(bnd))
+    return "\n\n".join(parts) + "\n"
 
 
 def _g(v: float) -> str:
@@ -299,37 +454,48 @@ def figures(out: Path, r: dict, seeds=SEEDS) -> list[Path]:
     return paths
 
 
-def default_gains(out: Path, controller: str, seeds) -> str:
-    """fc/gains/<controller>.yaml text holding the best campaign's gains, one key per line
-    with its unit (the float32 values flown, written exactly)."""
-    s = best_seed(out, controller, seeds)
-    best = load_yaml_mapping(campaign_dir(out, controller, s) / "best.yaml")
-    fit = campaign_result(out, controller, s)["best_fitness"]
+def default_gains(out: Path, controller: str, seeds, protocol: str = "a") -> str:
+    """fc/gains/<controller>.yaml text holding the best campaign's gains of ``protocol``, one
+    key per line with its unit (the float32 values flown, written exactly)."""
+    s = best_seed(out, controller, seeds) if protocol == "a" else study_best_seed(out, controller, seeds, protocol)
+    d = campaign_dir(out, controller, s, protocol)
+    best = load_yaml_mapping(d / "best.yaml")
+    fit = campaign_result(out, controller, s, protocol)["best_fitness"]
     specs = {p.key: p for p in section_params(controller)}
     outer = {p.key: p for p in section_params(OUTER_LOOP)}
-    lines = [f"# {controller}: PSO-tuned by `python -m gcs reproduce`: the best of seeds "
-             f"{', '.join(map(str, seeds))} (seed {s}, total IAE {fit:.6f} on the figure-8);",
-             f"# results/campaigns/{controller}-seed{s}/. Bounds and their reasons: gcs/bounds/{controller}.yaml."]
+    what = "the paper's protocol (a)" if protocol == "a" else f"protocol {protocol}: {PROTOCOL_TEXT[protocol]}"
+    lines = [f"# {controller}: PSO-tuned by `python -m gcs reproduce`, {what}: the best of seeds "
+             f"{', '.join(map(str, seeds))} (seed {s}, fitness {fit:.6f} on the figure-8);",
+             f"# results/{d.parent.name}/{controller}-seed{s}/. Bounds and their reasons: gcs/bounds/."]
     for key, value in best.items():
         if key == "outer_loop":
-            lines.append("outer_loop:   # shared outer loop (eq 41-42), not tuned by the paper's PSO")
-            lines += [f"  {k}: {float(v)!r}   # {outer[k].unit}" for k, v in value.items()]
+            lines.append("outer_loop:   # shared outer loop (eq 41-42)" + (", not tuned by the paper's PSO"
+                                                                         if protocol == "a" else ", tuned with the law"))
+            lines += [f"  {k}: {float(v)!r}   # {outer[k].unit}" + ("" if protocol == "a" else f", {outer[k].doc}")
+                      for k, v in value.items() if protocol != "a" or k in ("kp", "kd")]
         elif key != "controller":
             lines.append(f"{key}: {float(value)!r}   # {specs[key].unit}, {specs[key].doc}")
     return "\n".join(lines) + "\n"
 
 
 def reproduce(out: Path, workers: int, controllers=CONTROLLERS, seeds=SEEDS, scheduler: str | None = None,
-              pso: dict = PAPER_PSO) -> dict:
+              pso: dict = PAPER_PSO, protocols=PROTOCOLS) -> dict:
     """Everything of the Results section into ``out``; returns what results.json holds.
-    ``pso`` other than the paper's (10 × 50) is for smoke tests."""
-    timing = run_campaigns(out, controllers, seeds, workers, scheduler, pso)
+    ``pso`` other than the paper's (10 × 50) is for smoke tests. The paper's protocol (a)
+    is always run; ``protocols`` adds the fair-comparison study's."""
+    protocols = tuple(dict.fromkeys(("a", *protocols)))
+    timing = run_campaigns(out, controllers, seeds, workers, scheduler, pso, protocols)
     r = results(out, controllers, seeds)
     figures(out, r, seeds)
+    text = tables(r, seeds)
+    if protocols != ("a",):
+        r["study"] = study(out, controllers, seeds, protocols)
+        text += "\n## The fair comparison\n\n" + study_tables(r["study"], seeds)
+        study_figures(out, r["study"], seeds)
+    shipped = "c" if "c" in protocols else "a"
     (out / "gains").mkdir(exist_ok=True)
     for c in controllers:
-        (out / "gains" / f"{c}.yaml").write_text(default_gains(out, c, seeds))
-    text = tables(r, seeds)
+        (out / "gains" / f"{c}.yaml").write_text(default_gains(out, c, seeds, shipped))
     (out / "results.md").write_text(text)
     timing_path = out / "timing.json"
     done = json.loads(timing_path.read_text()) if timing_path.exists() else {}
@@ -339,10 +505,22 @@ def reproduce(out: Path, workers: int, controllers=CONTROLLERS, seeds=SEEDS, sch
     return r
 
 
+def study_figures(out: Path, st: dict, seeds=SEEDS) -> list[Path]:
+    """Convergence of every protocol's campaigns, and the best flights' tracking errors per protocol."""
+    from gcs import plots
+
+    fig_dir = out / "figures"
+    paths = []
+    for p, r in st["protocols"].items():
+        hist = {c: {s: campaign_result(out, c, s, p)["convergence"] for s in seeds} for c in r["laws"]}
+        paths.append(plots.convergence_by_controller(hist, fig_dir / f"convergence_{p}.png"))
+    return paths
+
+
 def check(committed: Path, controllers=CONTROLLERS, out: Path = Path("runs/check")) -> list[str]:
     """Re-fly each controller's committed seed-0 best gains on two real processes; the
     lines of its seed-0 rows that differ from ``committed``/results.json (none: it holds)."""
-    mission = missionfile.load(MISSION)
+    mission = missionfile.load_named(MISSION)
     recorded = json.loads((committed / "results.json").read_text())["seed0"]
     diffs: list = []
     for c in controllers:
