@@ -27,6 +27,25 @@ def tune(mission, out, *extra, wait=True):
     return stdout, stderr
 
 
+# a robust campaign (tests/gcs/test_robust_campaign.py, test_cluster.py): gains with the outer
+# loop and filter, a parameter held, a tilt limit, the nominal and a heavier true vehicle
+TUNED = ("--params", "PID_ROLL_P", "PID_PITCH_P", "POS_KP", "POS_KD", "POS_FILT_W")
+TILT_LIMIT = 0.02   # rad: below what the small figure-8 needs, so the limit's penalty shows
+
+
+def robust_args(heavy):
+    from quadlib.vehicle import DEFAULT_VEHICLE
+
+    return (*TUNED, "--set", "POS_TILT_MAX=0.4", "--limit", f"tilt={TILT_LIMIT}",
+            "--scenarios", str(DEFAULT_VEHICLE), str(heavy))
+
+
+def records(out: Path) -> dict:
+    """{(iteration, particle, scenario): record} of a robust campaign's trial log."""
+    recs = [json.loads(line) for line in (out / "trials.jsonl").read_text().splitlines()]
+    return {(r["iteration"], r["particle"], r["scenario"]): r for r in recs}
+
+
 def result(out: Path) -> dict:
     r = json.loads((out / "result.json").read_text())
     r.pop("trials_flown_now")

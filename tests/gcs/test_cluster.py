@@ -17,7 +17,7 @@ from pathlib import Path
 import distributed
 import pytest
 
-from tests.gcs.campaigns import children, result, trials, tune, wait_for_trials
+from tests.gcs.campaigns import children, records, result, robust_args, trials, tune, wait_for_trials
 from tests.paths import FIGURE8, ROOT
 
 CONNECT_PROMISE_S = 10.0      # README: "a scheduler that cannot be reached within 10 s gets ..."
@@ -69,6 +69,14 @@ def fresh_cluster(tmp_path):
     c = Cluster(tmp_path)
     yield c
     c.close()
+
+
+def test_a_robust_campaign_on_the_cluster_equals_the_local_one(mission, robust, heavy, cluster, tmp_path):
+    """Each scenario's vehicle file travels to the workers as text; the same bits come back."""
+    tune(mission, tmp_path / "dask", *robust_args(heavy), "--scheduler", cluster.address)
+    assert result(tmp_path / "dask") == result(robust)
+    assert {k: r["fitness"] for k, r in records(tmp_path / "dask").items()} == \
+        {k: r["fitness"] for k, r in records(robust).items()}
 
 
 def test_cluster_campaign_equals_the_local_one_bit_for_bit(mission, reference, cluster, tmp_path):

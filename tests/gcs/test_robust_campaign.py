@@ -18,35 +18,8 @@ from gcs.objective import LIMIT_PENALTY
 from harness.closed_loop import fly_mission
 from quadlib import flightlog
 from quadlib.simlink import f32
-from quadlib.vehicle import DEFAULT_VEHICLE, load_vehicle
-from tests.gcs.campaigns import result, tune, wait_for_trials
-
-TUNED = ("--params", "PID_ROLL_P", "PID_PITCH_P", "POS_KP", "POS_KD", "POS_FILT_W")
-TILT_LIMIT = 0.02   # rad: below what the small figure-8 needs, so the limit's penalty shows
-
-
-@pytest.fixture(scope="module")
-def heavy(tmp_path_factory):
-    path = tmp_path_factory.mktemp("vehicles") / "heavy.yaml"
-    path.write_text(DEFAULT_VEHICLE.read_text() + "\ndisturbances:\n  true_mass_scale: 1.25\n")
-    return path
-
-
-def robust_args(heavy):
-    return (*TUNED, "--set", "POS_TILT_MAX=0.4", "--limit", f"tilt={TILT_LIMIT}",
-            "--scenarios", str(DEFAULT_VEHICLE), str(heavy))
-
-
-@pytest.fixture(scope="module")
-def robust(mission, heavy, tmp_path_factory):
-    out = tmp_path_factory.mktemp("robust") / "c"
-    tune(mission, out, *robust_args(heavy), "--workers", "1")
-    return out
-
-
-def records(out):
-    recs = [json.loads(line) for line in (out / "trials.jsonl").read_text().splitlines()]
-    return {(r["iteration"], r["particle"], r["scenario"]): r for r in recs}
+from quadlib.vehicle import load_vehicle
+from tests.gcs.campaigns import TILT_LIMIT, TUNED, records, result, robust_args, tune, wait_for_trials
 
 
 def test_every_candidate_flies_each_scenario_and_scores_their_mean(robust):
