@@ -54,6 +54,12 @@ class Outcome(enum.Enum):
         return mav.MAV_SEVERITY_ERROR
 
 
+# A touchdown in a takeoff leg before the vehicle has risen this far above where it lifted
+# off is a hop at lift-off (thrust just above the weight, a noisy state, a gust), not a
+# landing: the takeoff goes on, as PX4's land detector would not call it landed either.
+TAKEOFF_CLEARANCE_M = 0.05
+
+
 @dataclass(frozen=True)
 class Limits:
     tilt_max_rad: float = 1.2
@@ -68,6 +74,8 @@ class Flight:
         self.controls = (0.0, 0.0, 0.0, 0.0)
         self.rows: list[tuple] = []
         self.airborne = False
+        self.liftoff_z = 0.0      # altitude at the last lift-off, and the most risen above it since
+        self.risen_m = 0.0
         self.outcome: Outcome | None = None
         self.in_mission = in_mission
         self.seq = -1
@@ -102,9 +110,15 @@ class Flight:
         if s.crashed:
             return Outcome.CRASHED
         if not s.landed:
+            if not self.airborne:
+                self.liftoff_z = x[6]
             self.airborne = True
+            self.risen_m = max(self.risen_m, x[6] - self.liftoff_z)
         elif self.airborne:
-            return Outcome.COMPLETED if (self.kind == "land" and self.in_mission) else Outcome.LANDED_EARLY
+            if self.kind == "takeoff" and self.risen_m < TAKEOFF_CLEARANCE_M:
+                self.airborne, self.risen_m = False, 0.0    # a hop at lift-off: still taking off
+            else:
+                return Outcome.COMPLETED if (self.kind == "land" and self.in_mission) else Outcome.LANDED_EARLY
         if fault:
             return Outcome.CONTROLLER_FAULT
         tilt = math.acos(max(-1.0, min(1.0, math.cos(x[0]) * math.cos(x[2]))))
