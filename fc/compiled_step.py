@@ -23,14 +23,16 @@ from fc.control.gains import GAINS_TYPES
 from fc.control.types import wrap_pi
 from quadlib import frames
 from quadlib.jit import COMPILED, cache_follows, njit
-from quadlib.params import CONTROLLERS
+from quadlib.params import CONTROLLERS, REF_ANALYTIC
 
 # law ids: CTRL_TYPE's numbering (quadlib.params.CONTROLLERS), as floats in the consts array
 LAW_ID = {name: float(i) for i, name in enumerate(CONTROLLERS)}
 PID, BACKSTEPPING, SMC = LAW_ID["pid"], LAW_ID["backstepping"], LAW_ID["smc"]
-# consts layout
-LAW, M, G, C, D, OMAX, W, A1, A2, A3, A4, A5, B1, B2, B3, KP, KD, TILT, FW, P0, P1, P2, P3, G0, G1, DT = range(26)
-GAINS = 26                  # then the law's gains, in the order of its gains dataclass
+ANALYTIC = float(REF_ANALYTIC)
+# consts layout (REF_MODE: POS_REF_MODE, 0 command filter, 1 analytic references)
+(LAW, M, G, C, D, OMAX, W, A1, A2, A3, A4, A5, B1, B2, B3, KP, KD, TILT, FW, P0, P1, P2, P3, G0, G1, DT,
+ REF_MODE) = range(27)
+GAINS = 27                  # then the law's gains, in the order of its gains dataclass
 
 
 def _slots(law: str):
@@ -41,9 +43,10 @@ def _slots(law: str):
 
 SMC_GAIN, BS_GAIN, PID_GAIN = _slots("smc"), _slots("backstepping"), _slots("pid")
 LAW_GAINS = {"smc": SMC_GAIN._fields, "backstepping": BS_GAIN._fields, "pid": PID_GAIN._fields}
-# inp layout: sample, last commands, reference, memory (filter valid flag, filter, law)
-POS, VEL, Q, RATES, LAST, RPOS, RVEL, RACC, YAW, YAWR, YAWA, FVALID, FILT, LMEM, N_IN = (
-    0, 3, 6, 10, 13, 17, 20, 23, 26, 27, 28, 29, 30, 34, 42)
+# inp layout: sample, last commands, reference, memory (filter valid flag, filter, law), then the
+# reference's jerk and snap (after the rest, as in fc.control.types.Reference)
+POS, VEL, Q, RATES, LAST, RPOS, RVEL, RACC, YAW, YAWR, YAWA, FVALID, FILT, LMEM, RJERK, RSNAP, N_IN = (
+    0, 3, 6, 10, 13, 17, 20, 23, 26, 27, 28, 29, 30, 34, 42, 45, 48)
 # out layout: U, commands (float32 values), filter, law memory, x1..x12, Ω, fault (1 state, 2 reference)
 U_, CMD, OFILT, OLMEM, X, OMEGA, FAULT, N_OUT = 0, 4, 8, 12, 20, 32, 33, 34
 
@@ -53,7 +56,8 @@ def consts(controller) -> np.ndarray:
     m, o, f = controller.model, controller.gains.outer_loop, controller._filter
     k = np.zeros(GAINS + len(LAW_GAINS[controller.name]))
     k[:GAINS] = (LAW_ID[controller.name], m.m, m.g, m.c, m.d, m.omega_max, m.omega_max ** 2, m.a1, m.a2, m.a3,
-                 m.a4, m.a5, m.b1, m.b2, m.b3, o.kp, o.kd, o.tilt_max, f.w, *f.P, *f.G, controller.dt_s)
+                 m.a4, m.a5, m.b1, m.b2, m.b3, o.kp, o.kd, o.tilt_max, f.w, *f.P, *f.G, controller.dt_s,
+                 o.ref_mode)
     k[GAINS:] = [getattr(controller.gains, name) for name in LAW_GAINS[controller.name]]
     return k
 
@@ -134,7 +138,15 @@ def step(k, inp, out):
     t = 0.0
     for j in range(3):
         t += inp[RACC + j]
-    if not math.isfinite(s + t + inp[YAW] + inp[YAWR] + inp[YAWA]):
+    s = s + t + inp[YAW] + inp[YAWR] + inp[YAWA]
+    t = 0.0
+    for j in range(3):
+        t += inp[RJERK + j]
+    s = s + t
+    t = 0.0
+    for j in range(3):
+        t += inp[RSNAP + j]
+    if not math.isfinite(s + t):
         out[FAULT] = 2.0
         return
     out[FAULT] = 0.0
@@ -144,14 +156,24 @@ def step(k, inp, out):
     U = out[U_:U_ + 4]
     U1 = _altitude(k, x, zd, zd_dot, zd_ddot, mem)
     U[0] = U1
-    phi_raw, theta_raw = outer.tilt(x[8], x[9], x[10], x[11], x[4], inp[RPOS], inp[RVEL], inp[RACC], inp[RPOS + 1],
-                                    inp[RVEL + 1], inp[RACC + 1], U1, k[KP], k[KD], k[TILT], k[M], k[G])
-    if inp[FVALID] != 0.0:
-        f0, f1, f2, f3 = inp[FILT], inp[FILT + 1], inp[FILT + 2], inp[FILT + 3]
+    if k[REF_MODE] == ANALYTIC:
+        phid, phid_dot, phid_ddot, thd, thd_dot, thd_ddot = outer.tilt_analytic(
+            x[0], x[1], x[2], x[3], x[4], x[5], x[8], x[9], x[10], x[11],
+            inp[RPOS], inp[RVEL], inp[RACC], inp[RJERK], inp[RSNAP],
+            inp[RPOS + 1], inp[RVEL + 1], inp[RACC + 1], inp[RJERK + 1], inp[RSNAP + 1],
+            U1, k[KP], k[KD], k[TILT], k[M], k[G])
     else:
-        f0, f1, f2, f3 = phi_raw, 0.0, theta_raw, 0.0
-    phid, phid_dot, phid_ddot = outer.filter_step(k[P0], k[P1], k[P2], k[P3], k[G0], k[G1], k[FW], f0, f1, phi_raw)
-    thd, thd_dot, thd_ddot = outer.filter_step(k[P0], k[P1], k[P2], k[P3], k[G0], k[G1], k[FW], f2, f3, theta_raw)
+        phi_raw, theta_raw = outer.tilt(x[8], x[9], x[10], x[11], x[4], inp[RPOS], inp[RVEL], inp[RACC],
+                                        inp[RPOS + 1], inp[RVEL + 1], inp[RACC + 1], U1, k[KP], k[KD], k[TILT],
+                                        k[M], k[G])
+        if inp[FVALID] != 0.0:
+            f0, f1, f2, f3 = inp[FILT], inp[FILT + 1], inp[FILT + 2], inp[FILT + 3]
+        else:
+            f0, f1, f2, f3 = phi_raw, 0.0, theta_raw, 0.0
+        phid, phid_dot, phid_ddot = outer.filter_step(k[P0], k[P1], k[P2], k[P3], k[G0], k[G1], k[FW], f0, f1,
+                                                      phi_raw)
+        thd, thd_dot, thd_ddot = outer.filter_step(k[P0], k[P1], k[P2], k[P3], k[G0], k[G1], k[FW], f2, f3,
+                                                   theta_raw)
     _attitude(k, x, Om, phid, phid_dot, phid_ddot, thd, thd_dot, thd_ddot, inp[YAW], inp[YAWR], inp[YAWA], mem, U)
     out[OFILT], out[OFILT + 1], out[OFILT + 2], out[OFILT + 3] = phid, phid_dot, thd, thd_dot
     S1, S2, S3, S4 = mixer.saturated(U[0], U[1], U[2], U[3], k[C], k[D], k[W])

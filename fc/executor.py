@@ -10,7 +10,8 @@ paper's task; item yaw fields are ignored):
   force (MIS_CRUISE_SPD, or the last DO_CHANGE_SPEED) with raised-cosine speed-up and
   slow-down ramps whose peak acceleration is MIS_ACCEL, so the vehicle starts and ends
   the run at rest. Position, velocity P'(s) ṡ and acceleration P''(s) ṡ² + P'(s) s̈ are
-  analytic. A waypoint hold time, a NAV_LOITER_TIME or a DO_CHANGE_SPEED ends the run.
+  analytic, and so are jerk P''' ṡ³ + 3 P'' ṡ s̈ + P' s⃛ and snap
+  6 P''' ṡ² s̈ + 3 P'' s̈² + 4 P'' ṡ s⃛ + P' s⁗ (P'''' = 0 within a cubic piece). A waypoint hold time, a NAV_LOITER_TIME or a DO_CHANGE_SPEED ends the run.
 - NAV_LOITER_TIME: fly to its point as above, then hold for param1 seconds.
 - NAV_LAND: fly to its point at the current height if it has one, then descend at
   MIS_LAND_SPD (raised-cosine ramp in) and keep descending until touchdown.
@@ -19,6 +20,11 @@ Outside a mission (the modes and commands of fc.state_machine): a goto (DO_REPOS
 an offboard position setpoint) is a one-segment path at the speed in force, then a hold;
 RTL climbs to its height if lower (the takeoff profile), flies home level and lands; an
 offboard velocity setpoint ramps the reference velocity to it at MIS_ACCEL and integrates it.
+
+Every leg gives position, velocity, acceleration, jerk and snap (m, m/s, m/s², m/s³, m/s⁴)
+in closed form. Where a derivative jumps (the ends of a takeoff, the start and end of a
+speed ramp, the end of a velocity plan's ramp) the value given is the one just after the
+instant: the derivative of what is flown next.
 """
 from __future__ import annotations
 
@@ -49,7 +55,7 @@ class Speeds:
 @dataclass
 class Leg:
     duration_s: float
-    fn: Callable[[float], tuple]           # τ → (pos, vel, acc)
+    fn: Callable[[float], tuple]           # τ → (pos, vel, acc, jerk, snap)
     seq: int | Callable[[float], int]      # mission item being flown
     kind: str
     end: tuple = ZERO                      # position at the end (for the next leg)
@@ -57,7 +63,7 @@ class Leg:
 
 def _hold(point, duration, seq, kind="hold") -> Leg:
     p = tuple(point)
-    return Leg(duration, lambda tau: (p, ZERO, ZERO), seq, kind, p)
+    return Leg(duration, lambda tau: (p, ZERO, ZERO, ZERO, ZERO), seq, kind, p)
 
 
 def _takeoff(start, altitude, speed, seq) -> Leg:
@@ -70,7 +76,13 @@ def _takeoff(start, altitude, speed, seq) -> Leg:
         s = u ** 3 * (10 - 15 * u + 6 * u * u)
         ds = 30 * u * u * (1 - u) ** 2 / T
         dds = 60 * u * (1 - u) * (1 - 2 * u) / (T * T)
-        return (x0, y0, z0 + dz * s), (0.0, 0.0, dz * ds), (0.0, 0.0, dz * dds)
+        if 0.0 <= tau < T:     # the quintic's own s⃛, s⁗; the hold after it has none
+            d3s = (60 - 360 * u + 360 * u * u) / (T * T * T)
+            d4s = (720 * u - 360) / (T * T * T * T)
+        else:
+            d3s = d4s = 0.0
+        return ((x0, y0, z0 + dz * s), (0.0, 0.0, dz * ds), (0.0, 0.0, dz * dds), (0.0, 0.0, dz * d3s),
+                (0.0, 0.0, dz * d4s))
     return Leg(T, fn, seq, "takeoff", (x0, y0, altitude))
 
 
@@ -105,6 +117,24 @@ def _ramp(t, ramp):
 
 
 @njit(cache=True)
+def _ramp_higher(t, ramp):
+    """s⃛(t), s⁗ of _ramp: k (π/Ta) cos, −k (π/Ta)² sin while speeding up; k (π/Ta) cos and
+    +k (π/Ta)² sin of the time left while slowing down; 0 at cruise and at rest."""
+    v, Ta, Tc, T, k, s_ramp, length = ramp
+    w = math.pi / Ta
+    if t < 0:
+        return 0.0, 0.0
+    if t < Ta:
+        return k * w * math.cos(w * t), -k * w * w * math.sin(w * t)
+    if t < Ta + Tc:
+        return 0.0, 0.0
+    if t < T:
+        tau = T - t
+        return k * w * math.cos(w * tau), k * w * w * math.sin(w * tau)
+    return 0.0, 0.0
+
+
+@njit(cache=True)
 def _axis(c, u, ds, dds):
     """Position, velocity and acceleration along one axis of a cubic c = (c3, c2, c1, c0) at
     u past its knot, flown at ṡ = ds, s̈ = dds (Horner)."""
@@ -115,17 +145,35 @@ def _axis(c, u, ds, dds):
 
 
 @njit(cache=True)
+def _axis_higher(c, u, ds, dds, d3s, d4s):
+    """Jerk and snap along one axis of the cubic c at u past its knot (chain rule; the
+    fourth derivative of a cubic is 0): P3 ṡ³ + 3 P2 ṡ s̈ + P1 s⃛ and
+    6 P3 ṡ² s̈ + 3 P2 s̈² + 4 P2 ṡ s⃛ + P1 s⁗, Pn the n-th derivative in s."""
+    c3, c2, c1 = c[0], c[1], c[2]
+    t1 = (3.0 * c3 * u + 2.0 * c2) * u + c1
+    t2 = 6.0 * c3 * u + 2.0 * c2
+    t3 = 6.0 * c3
+    jerk = t3 * ds * ds * ds + 3.0 * t2 * ds * dds + t1 * d3s
+    snap = 6.0 * t3 * ds * ds * dds + 3.0 * t2 * dds * dds + 4.0 * t2 * ds * d3s + t1 * d4s
+    return jerk, snap
+
+
+@njit(cache=True)
 def _spline_point(tau, ramp, knots, coef):
-    """(pos, vel, acc) at time tau on the spline with coef[i, axis] = (c3, c2, c1, c0) on
-    [knots[i], knots[i+1]], flown along its ramp. Compiled: scipy's per-call overhead was a
-    third of a control step, and this loop in Python a sixth."""
+    """(pos, vel, acc, jerk, snap) at time tau on the spline with coef[i, axis] =
+    (c3, c2, c1, c0) on [knots[i], knots[i+1]], flown along its ramp. Compiled: scipy's
+    per-call overhead was a third of a control step, and this loop in Python a sixth."""
     s, ds, dds = _ramp(tau, ramp)
+    d3s, d4s = _ramp_higher(tau, ramp)
     i = min(max(np.searchsorted(knots, s, side="right") - 1, 0), coef.shape[0] - 1)
     u = s - knots[i]
     x, vx, ax = _axis(coef[i, 0], u, ds, dds)
     y, vy, ay = _axis(coef[i, 1], u, ds, dds)
     z, vz, az = _axis(coef[i, 2], u, ds, dds)
-    return (x, y, z), (vx, vy, vz), (ax, ay, az)
+    jx, sx = _axis_higher(coef[i, 0], u, ds, dds, d3s, d4s)
+    jy, sy = _axis_higher(coef[i, 1], u, ds, dds, d3s, d4s)
+    jz, sz = _axis_higher(coef[i, 2], u, ds, dds, d3s, d4s)
+    return (x, y, z), (vx, vy, vz), (ax, ay, az), (jx, jy, jz), (sx, sy, sz)
 
 
 @njit(cache=True)
@@ -174,9 +222,13 @@ def _land(start, speed, accel, seq) -> Leg:
             s = speed / 2 * (tau - Ta / math.pi * math.sin(math.pi * tau / Ta))
             v = speed / 2 * (1 - math.cos(math.pi * tau / Ta))
             a = speed * math.pi / (2 * Ta) * math.sin(math.pi * tau / Ta)
+            w = math.pi / Ta
+            j = speed * math.pi / (2 * Ta) * w * math.cos(w * tau)
+            sn = -speed * math.pi / (2 * Ta) * w * w * math.sin(w * tau)
         else:
             s, v, a = speed * Ta / 2 + speed * (tau - Ta), speed, 0.0
-        return (x0, y0, z0 - s), (0.0, 0.0, -v), (0.0, 0.0, -a)
+            j = sn = 0.0
+        return (x0, y0, z0 - s), (0.0, 0.0, -v), (0.0, 0.0, -a), (0.0, 0.0, -j), (0.0, 0.0, -sn)
     return Leg(math.inf, fn, seq, "land", (x0, y0, -math.inf))
 
 
@@ -203,9 +255,9 @@ class Plan:
     def reference(self, t: float) -> tuple[Reference, int, str]:
         """(reference, current mission item seq, leg kind) at time t."""
         leg, tau = self.locate(t)
-        pos, vel, acc = leg.fn(tau)
+        pos, vel, acc, jerk, snap = leg.fn(tau)
         seq = leg.seq(tau) if callable(leg.seq) else leg.seq
-        return Reference(pos_m=pos, vel_m_s=vel, acc_m_s2=acc), seq, leg.kind
+        return Reference(pos_m=pos, vel_m_s=vel, acc_m_s2=acc, jerk_m_s3=jerk, snap_m_s4=snap), seq, leg.kind
 
 
 def hold_plan(point) -> Plan:
@@ -248,7 +300,8 @@ def rtl_plan(start, home, return_alt_m: float, speeds: Speeds) -> Plan:
 def velocity_plan(start, vel_start, vel, accel_m_s2: float) -> Plan:
     """An offboard velocity setpoint ``vel`` (m/s, z up) from ``start`` (m) with the reference
     moving at ``vel_start``: the velocity ramps linearly to ``vel`` at ``accel_m_s2`` over
-    T = |Δv| / a, the position is its integral (closed form), then constant velocity."""
+    T = |Δv| / a, the position is its integral (closed form), then constant velocity; jerk
+    and snap are 0 throughout (the acceleration steps at 0 and at T)."""
     p0, v0, v1 = (tuple(float(c) for c in t) for t in (start, vel_start, vel))
     dv = tuple(b - a for a, b in zip(v0, v1))
     T = math.sqrt(sum(c * c for c in dv)) / accel_m_s2
@@ -257,8 +310,8 @@ def velocity_plan(start, vel_start, vel, accel_m_s2: float) -> Plan:
     def fn(tau):
         if tau < T:
             return (tuple(p + u * tau + 0.5 * c * tau * tau for p, u, c in zip(p0, v0, a)),
-                    tuple(u + c * tau for u, c in zip(v0, a)), a)
-        return (tuple(p + (u + w) / 2 * T + w * (tau - T) for p, u, w in zip(p0, v0, v1)), v1, ZERO)
+                    tuple(u + c * tau for u, c in zip(v0, a)), a, ZERO, ZERO)
+        return (tuple(p + (u + w) / 2 * T + w * (tau - T) for p, u, w in zip(p0, v0, v1)), v1, ZERO, ZERO, ZERO)
     return Plan([Leg(math.inf, fn, -1, "velocity", p0)])
 
 

@@ -60,7 +60,8 @@ def control_step(controller: Controller, sample: VehicleSample, ref: Reference, 
                            *last_controls, *ref.pos_m, *ref.vel_m_s, *ref.acc_m_s2, ref.yaw_rad,
                            ref.yaw_rate_rad_s, ref.yaw_acc_rad_s2, memory.filt is not None,
                            *(memory.filt or (0.0,) * 4),
-                           *((_NONE_FILTER if law is None or None in law else law) if c.pid else _ZEROS8))
+                           *((_NONE_FILTER if law is None or None in law else law) if c.pid else _ZEROS8),
+                           *ref.jerk_m_s3, *ref.snap_m_s4)
     kernel.step(c.k, c.inp, c.out)
     o = c.out.tolist()
     if o[kernel.FAULT]:

@@ -13,6 +13,7 @@ from dataclasses import dataclass
 REAL32, INT32 = 9, 6  # MAV_PARAM_TYPE_REAL32, MAV_PARAM_TYPE_INT32
 
 CONTROLLERS = ("pid", "backstepping", "smc")  # CTRL_TYPE 0, 1, 2
+REF_FILTER, REF_ANALYTIC = 0, 1   # POS_REF_MODE: φ̇d, φ̈d, θ̇d, θ̈d from the command filter, or analytic
 
 
 OUTER_LOOP = "outer_loop"   # the section of the gains shared by the three laws

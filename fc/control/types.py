@@ -25,7 +25,12 @@ class State(NamedTuple):
 
 
 class Reference(NamedTuple):
-    """What to track: position and its derivatives (world z-up), yaw and its rates."""
+    """What to track: position and its derivatives (world z-up), yaw and its rates.
+
+    jerk_m_s3, snap_m_s4: the third and fourth derivatives of pos_m, used only by the
+    analytic attitude references (POS_REF_MODE 1, fc.control.outer.tilt_analytic); they come
+    after the other fields so a Reference built positionally keeps its meaning.
+    """
 
     pos_m: tuple = (0.0, 0.0, 0.0)
     vel_m_s: tuple = (0.0, 0.0, 0.0)
@@ -33,10 +38,13 @@ class Reference(NamedTuple):
     yaw_rad: float = 0.0
     yaw_rate_rad_s: float = 0.0
     yaw_acc_rad_s2: float = 0.0
+    jerk_m_s3: tuple = (0.0, 0.0, 0.0)
+    snap_m_s4: tuple = (0.0, 0.0, 0.0)
 
     def finite(self) -> bool:
         return math.isfinite(sum(self.pos_m) + sum(self.vel_m_s) + sum(self.acc_m_s2) + self.yaw_rad
-                             + self.yaw_rate_rad_s + self.yaw_acc_rad_s2)
+                             + self.yaw_rate_rad_s + self.yaw_acc_rad_s2 + sum(self.jerk_m_s3)
+                             + sum(self.snap_m_s4))
 
 
 @dataclass(frozen=True)
