@@ -3,6 +3,7 @@ print the tracking indices (eq 45–48). No sockets: the quickest look at the la
 from __future__ import annotations
 
 import argparse
+import dataclasses
 import math
 import sys
 import time
@@ -21,6 +22,8 @@ def main(argv=None) -> int:
     p.add_argument("--vehicle", default=str(DEFAULT_VEHICLE))
     p.add_argument("--period-s", type=float, default=25.0, help="one lap of the 8, s (default 25)")
     p.add_argument("--control-hz", type=float, default=CONTROL_HZ)
+    p.add_argument("--ref-mode", type=int, choices=[0, 1], default=None,
+                   help="POS_REF_MODE for every law: 0 command filter, 1 analytic (default: the gains files')")
     args = p.parse_args(argv)
     try:
         vehicle = load_vehicle(args.vehicle)
@@ -34,7 +37,11 @@ def main(argv=None) -> int:
     print(f"{'controller':<13}{'axis':<6}{'IAE':>10}{'ISE':>10}{'ITAE':>10}{'ITSE':>10}   status")
     for law in laws:
         t0 = time.perf_counter()
-        f = fly(vehicle, Controller(law, load_gains(law), model, 1.0 / args.control_hz), ref, args.period_s,
+        gains = load_gains(law)
+        if args.ref_mode is not None:
+            gains = dataclasses.replace(gains, outer_loop=dataclasses.replace(gains.outer_loop,
+                                                                              ref_mode=float(args.ref_mode)))
+        f = fly(vehicle, Controller(law, gains, model, 1.0 / args.control_hz), ref, args.period_s,
                 start_position_m=(3.0, 0.0, 2.0))
         wall = time.perf_counter() - t0
         idx = f.indices()
