@@ -173,3 +173,93 @@ def test_a_waypoint_with_a_hold_time_holds_there_for_it():
     hold = plan.legs[2]
     assert hold.duration_s == 2.5 and hold.fn(1.0)[0] == pytest.approx((2.0, 0.0, 1.0), abs=1e-12)
     assert hold.seq == 1
+
+
+# -- jerk and snap: the derivatives of acceleration and jerk -----------------------------------
+# Central differences of the plan's own acc and jerk over whole plans, at every sample whose
+# stencil stays inside one smooth piece: one leg, one spline interval (the mission's seq
+# changes at each knot), one phase of the raised-cosine ramp (speed-up, cruise, slow-down).
+# With h = 1e-4 s the differences' truncation error is h²/6 times the next derivative (below
+# 1e-7 here) and their rounding about 1e-12: the tolerances 1e-6 (jerk, m/s³) and 1e-5
+# (snap, m/s⁴) plus 1e-6 relative leave room for neither a wrong term nor a wrong sign.
+
+H = 1e-4
+
+
+def _ramp_ends(plan, speeds):
+    """{leg index: the τ in it where a raised-cosine ramp starts or ends} (legs at full speed)."""
+    out = {}
+    for i, leg in enumerate(plan.legs):
+        if leg.kind == "land":
+            out[i] = [math.pi * speeds.land_m_s / (2 * speeds.accel_m_s2)]
+        elif leg.kind in ("path", "goto", "rtl"):   # an RTL's climb gets two needless gaps too
+            Ta = math.pi * speeds.cruise_m_s / (2 * speeds.accel_m_s2)
+            out[i] = [Ta, leg.duration_s - Ta]
+    return out
+
+
+def _piece(plan, ends, t):
+    """What smooth piece of ``plan`` time t is in: (leg, mission item, ramp phase)."""
+    leg, tau = plan.locate(t)
+    i = next(k for k, other in enumerate(plan.legs) if other is leg)
+    seq = leg.seq(tau) if callable(leg.seq) else leg.seq
+    return i, seq, sum(tau >= e for e in ends.get(i, ()))
+
+
+def _check_higher_derivatives(plan, speeds, t_end, n=6000):
+    checked = 0
+    ends = _ramp_ends(plan, speeds)
+    for t in np.linspace(2 * H, t_end, n):
+        if len({_piece(plan, ends, t + k * H) for k in (-2, -1, 0, 1, 2)}) > 1:
+            continue
+        r_m, r, r_p = (plan.reference(t + d)[0] for d in (-H, 0.0, H))
+        jerk_fd = [(b - a) / (2 * H) for a, b in zip(r_m.acc_m_s2, r_p.acc_m_s2)]
+        snap_fd = [(b - a) / (2 * H) for a, b in zip(r_m.jerk_m_s3, r_p.jerk_m_s3)]
+        assert r.jerk_m_s3 == pytest.approx(jerk_fd, rel=1e-6, abs=1e-6), f"jerk at t = {t}"
+        assert r.snap_m_s4 == pytest.approx(snap_fd, rel=1e-6, abs=1e-5), f"snap at t = {t}"
+        checked += 1
+    return checked
+
+
+def test_the_figure8_missions_jerk_and_snap_are_the_derivatives_of_its_acceleration():
+    from gcs import missionfile
+    from tests.paths import FIGURE8
+
+    mission = missionfile.load(FIGURE8)
+    speeds = executor.Speeds()
+    plan = executor.mission_plan(mission.items, mission.home, (*mission.start_m, 0.0), speeds)
+    assert [leg.kind for leg in plan.legs] == ["takeoff", "path", "land"]
+    checked = _check_higher_derivatives(plan, speeds, plan.starts[-1] + 8.0)
+    assert checked > 5500
+    # and they are not trivially zero: the 8's curvature and the ramps give real jerk and snap
+    refs = [plan.reference(t)[0] for t in np.linspace(0.0, plan.starts[-1], 2000)]
+    assert max(abs(c) for r in refs for c in r.jerk_m_s3[:2]) > 0.3
+    assert max(abs(c) for r in refs for c in r.snap_m_s4[:2]) > 0.3
+
+
+def test_a_takeoffs_jerk_and_snap_are_the_quintics():
+    speeds = executor.Speeds(takeoff_m_s=0.5)
+    plan = executor.takeoff_plan((1.0, -2.0, 0.0), 2.0, speeds)
+    T = 4.0
+    assert _check_higher_derivatives(plan, speeds, T + 2.0) > 5900
+    # closed form at the start, middle and just past the end: s⃛(0) = 60/T³, s⁗(T/2) = 0
+    assert plan.reference(0.0)[0].jerk_m_s3 == pytest.approx((0.0, 0.0, 2.0 * 60 / T ** 3), rel=1e-12)
+    assert plan.reference(T / 2)[0].snap_m_s4 == pytest.approx((0.0, 0.0, 0.0), abs=1e-12)
+    assert plan.reference(T / 4)[0].snap_m_s4[2] == pytest.approx(2.0 * (720 / 4 - 360) / T ** 4, rel=1e-12)
+    assert plan.reference(T + 0.1)[0].jerk_m_s3 == (0.0, 0.0, 0.0)
+
+
+def test_a_velocity_plan_has_no_jerk_or_snap():
+    plan = executor.velocity_plan((0.0, 0.0, 2.0), (0.2, 0.0, 0.0), (1.0, -0.5, 0.3), 1.0)
+    speeds = executor.Speeds()
+    assert _check_higher_derivatives(plan, speeds, 5.0, 2000) > 1900
+    for t in (0.0, 0.5, 3.0):
+        r = plan.reference(t)[0]
+        assert r.jerk_m_s3 == (0.0, 0.0, 0.0) and r.snap_m_s4 == (0.0, 0.0, 0.0)
+
+
+def test_an_rtl_plans_jerk_and_snap_are_the_derivatives_of_its_acceleration():
+    speeds = executor.Speeds()
+    plan = executor.rtl_plan((4.0, 3.0, 1.0), (0.0, 0.0), 2.5, speeds)
+    assert [leg.kind for leg in plan.legs] == ["rtl", "rtl", "land"]
+    assert _check_higher_derivatives(plan, speeds, plan.starts[-1] + 4.0) > 5500
