@@ -4,7 +4,7 @@ GIVEN a smooth state trajectory that obeys the control model (integrated by scip
 solve_ivp, an independent computation) THEN the analytic φ̇d, φ̈d, θ̇d, θ̈d are the central
 differences of the raw φd, θd of eq 41 (``outer.tilt``, the mode-0 command) along it, and
 a clamped axis has none. GIVEN random inputs THEN the readable Controller and the compiled
-step give the same bits in mode 1, for all three laws. GIVEN the figure-8 mission flown
+step give the same bits in mode 1, for all three laws, and so do whole missions. GIVEN the figure-8 mission flown
 in-process THEN every law completes it in mode 1 and the φd the inner loop tracks no longer
 lags: the command filter's lag (2/ω) is gone from it.
 """
@@ -134,6 +134,21 @@ def test_compiled_step_equals_the_plain_one_bit_for_bit_in_mode_1(law):
             clamped += abs(att.theta[0]) == c.gains.outer_loop.tilt_max
             free += abs(att.theta[0]) < c.gains.outer_loop.tilt_max and att.theta[2] != 0.0
     assert clamped > 100 and free > 100, "the cases must reach both sides of the tilt clamp"
+
+
+@pytest.mark.parametrize("law", LAWS)
+def test_a_whole_mission_flies_the_same_bits_compiled_and_plain_in_mode_1(law, monkeypatch):
+    mission = missionfile.load(FIGURE8)
+    store = ParamStore(law)
+    assert store.set("POS_REF_MODE", REF_ANALYTIC) is None
+
+    def fly_it():
+        f = fly_mission(VEHICLE, VEHICLE, store, mission.items, mission.home, start_position_m=(*mission.start_m, 0.0))
+        return np.asarray(f.rows)
+    compiled = fly_it()
+    monkeypatch.setattr(flight_module, "control_step", control_step_plain)
+    plain = fly_it()
+    assert compiled.shape == plain.shape and np.array_equal(compiled.view(np.uint64), plain.view(np.uint64))
 
 
 def test_a_non_finite_jerk_is_a_reference_fault_in_both_paths():
