@@ -264,6 +264,14 @@ def study_flights(out: Path, controllers, seeds, protocol: str) -> dict:
                     flying.write_summary(d, summary)
                 shutil.rmtree(d / "fc-logs", ignore_errors=True)
             flights[(c, slug)] = json.loads((d / "summary.json").read_text())
+        d = out / "study" / protocol / f"{c}-analytic"
+        if not (d / "summary.json").exists():   # the same gains with POS_REF_MODE 1 instead of the filter
+            say(f"[study {protocol}] {c} (seed {s} gains): nominal, analytic references")
+            summary, data = flying.fly_on_new_pair(mission, c, {**gains, "POS_REF_MODE": 1}, d / "fc-logs", 0.0)
+            summary["metrics"] = flightlog.flight_metrics(data)
+            flying.write_summary(d, summary)
+            shutil.rmtree(d / "fc-logs", ignore_errors=True)
+        flights[(c, "analytic")] = json.loads((d / "summary.json").read_text())
     return flights
 
 
@@ -307,6 +315,9 @@ def study_law(out: Path, controller: str, seeds, protocol: str, flights: dict) -
                          "z": ms([f["per_axis"]["z"][k] for f in bests]),
                          "total": ms([f["per_axis"]["total"][k] for f in bests])} for k in INDEX_NAMES},
         "on_bounds": _on_space_bounds(out, controller, seeds, protocol),
+        "analytic": {"outcome": flights[(controller, "analytic")]["outcome"],
+                     "iae": flights[(controller, "analytic")]["iae"],
+                     "rmse_3d_m": flights[(controller, "analytic")]["metrics"]["rmse_3d_m"]},
         "robustness": {slug: {"outcome": flights[(controller, slug)]["outcome"],
                               "iae": flights[(controller, slug)]["iae"],
                               "rmse_3d_m": flights[(controller, slug)]["metrics"]["rmse_3d_m"]}
@@ -342,8 +353,8 @@ def study_tables(st: dict, seeds=SEEDS) -> str:
     """The fair-comparison section's tables in Markdown."""
     parts = []
     head = ("| protocol | law | best seed | total IAE | x–y IAE | z IAE | total without SMC's offset | "
-            "mean ± std total IAE | 3-D RMSE (mm) | saturated | max tilt (rad) |\n"
-            "|---|---|---:|---:|---:|---:|---:|---:|---:|---:|---:|")
+            "mean ± std total IAE | 3-D RMSE (mm) | saturated | max tilt (rad) | total IAE, analytic references |\n"
+            "|---|---|---:|---:|---:|---:|---:|---:|---:|---:|---:|---:|")
     rows = [head]
     for p, r in st["protocols"].items():
         for c, L in r["laws"].items():
@@ -352,7 +363,9 @@ def study_tables(st: dict, seeds=SEEDS) -> str:
             wo = _g(b["iae_without_offset"]) if "iae_without_offset" in b else "–"
             rows.append(f"| {p if c == next(iter(r['laws'])) else ''} | {c} | {L['best_seed']} | {_g(b['iae']['total'])} "
                         f"| {_g(b['iae']['xy'])} | {_g(b['iae']['z'])} | {wo} | {_g(m)} ± {_g(sd)} | "
-                        f"{1000 * b['rmse_3d_m']:.2f} | {100 * b['saturated']:.2f} % | {b['tilt_max_rad']:.3f} |")
+                        f"{1000 * b['rmse_3d_m']:.2f} | {100 * b['saturated']:.2f} % | {b['tilt_max_rad']:.3f} | "
+                        f"{_g(L['analytic']['iae'])}" + ("" if L["analytic"]["outcome"] == "COMPLETED"
+                                                        else f" ({L['analytic']['outcome'].lower()})") + " |")
     parts.append("### Each protocol's best gains on the nominal figure-8\n\n" + "\n".join(rows))
     idx = ["| index | " + " | ".join(f"protocol {p}" for p in st["claims"]) + " |",
            "|---|" + "---|" * len(st["claims"])]

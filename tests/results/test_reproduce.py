@@ -120,6 +120,10 @@ def test_the_study_runs_each_protocol_and_reports_what_its_campaigns_and_flights
         assert law["best"]["iae"]["xy"] == best["per_axis"]["x"]["iae"] + best["per_axis"]["y"]["iae"]
         assert law["best"]["rmse_3d_m"] == best["metrics"]["rmse_3d_m"]
         assert set(law["robustness"]) == {slug for slug, _, _ in reproduce.STUDY_SCENARIOS}
+        analytic = json.loads((out / "study" / p / "pid-analytic" / "summary.json").read_text())
+        assert analytic["gains"]["POS_REF_MODE"] == 1 and law["analytic"]["iae"] == analytic["iae"]
+        assert {k: v for k, v in analytic["gains"].items() if k != "POS_REF_MODE"} == \
+            {k: v for k, v in best["gains"].items() if k != "POS_REF_MODE"}          # the same gains otherwise
     c = json.loads((out / "campaigns-c" / "pid-seed0" / "result.json").read_text())
     assert set(c["scenarios"]) == {"os4-nominal", "os4-all-off"}
     assert "POS_FILT_W" in c["best_params"] and "tilt ≤ 0.5" in c["objective"]
