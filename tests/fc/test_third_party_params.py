@@ -73,10 +73,14 @@ def test_mavsdk_reads_and_sets_int32_parameters_and_reads_floats(tmp_path, insta
 
 def test_mavproxy_shows_ctrl_type_2_and_its_param_set_takes_effect(tmp_path, instance):
     with pair(instance, tmp_path, connect=False):
-        out = mavproxy.session(14550 + 10 * instance, [(8.0, "param show CTRL_TYPE"), (0.5, "param set CTRL_TYPE 1"),
-                                                       (2.0, "param show CTRL_TYPE"), (0.5, "param set CTRL_TYPE 7"),
-                                                       (5.0, "param show CTRL_TYPE"), (1.0, "")], tmp_path,
-                               modules=mavproxy.MODULES + ",param")
+        # each step waits for what MAVProxy printed, not for a fixed time (a loaded machine is slow)
+        lines = mavproxy.timed_session(14550 + 10 * instance, [
+            (f"Received {PARAM_COUNT} parameters", "param show CTRL_TYPE"),
+            (r"CTRL_TYPE\s+2\s*$", "param set CTRL_TYPE 1"), (2.0, "param show CTRL_TYPE"),
+            (r"CTRL_TYPE\s+1\s*$", "param set CTRL_TYPE 7"),
+            ("Failed to set CTRL_TYPE to 7", "param show CTRL_TYPE"), (2.0, "")], tmp_path,
+            modules=mavproxy.MODULES + ",param")
+        out = "\n".join(text for _, text in lines)
         assert read_raw(instance, "CTRL_TYPE")[:2] == (1, mav.MAV_PARAM_TYPE_INT32)
     shown = re.findall(r"^.*CTRL_TYPE\s+(\S+)\s*$", out, re.MULTILINE)
     assert shown == ["2", "1", "1"], out                                   # 7 is refused: still 1
