@@ -89,12 +89,18 @@ def protocol_setup(out: Path, controller: str, protocol: str):
     return space, Objective(limits=PHYSICAL_LIMITS), scenarios
 
 
+def _seeds_of(seeds, protocols) -> dict:
+    """{protocol: its seeds}: ``seeds`` as given per protocol (a dict), or the same for all."""
+    return {p: tuple(seeds[p] if isinstance(seeds, dict) else seeds) for p in protocols}
+
+
 def run_campaigns(out: Path, controllers, seeds, workers: int, scheduler: str | None = None,
                   pso: dict = PAPER_PSO, protocols=("a",)) -> dict:
-    """Each (protocol, controller, seed) campaign not yet finished in ``out``; returns wall
-    seconds per campaign run now."""
+    """Each (protocol, controller, seed) campaign not yet finished in ``out`` (``seeds``: the
+    same for every protocol, or a dict per protocol); returns wall seconds per campaign run now."""
     mission = missionfile.load_named(MISSION)
-    todo = [(p, c, s) for p in protocols for c in controllers for s in seeds
+    by = _seeds_of(seeds, protocols)
+    todo = [(p, c, s) for p in protocols for c in controllers for s in by[p]
             if not (campaign_dir(out, c, s, p) / "result.json").exists()]
     timing = {}
     for k, (p, c, s) in enumerate(todo, start=1):
@@ -341,27 +347,29 @@ def claims(study: dict) -> dict:
 
 
 def study(out: Path, controllers, seeds, protocols) -> dict:
+    """The study's numbers for ``protocols`` (``seeds``: the same for all, or a dict per protocol)."""
     res = {}
-    for p in protocols:
-        flights = study_flights(out, controllers, seeds, p)
-        res[p] = {"protocol": PROTOCOL_TEXT[p], "references": "command filter (POS_REF_MODE 0)",
-                  "laws": {c: study_law(out, c, seeds, p, flights) for c in controllers}}
+    for p, ss in _seeds_of(seeds, protocols).items():
+        flights = study_flights(out, controllers, ss, p)
+        res[p] = {"protocol": PROTOCOL_TEXT[p], "references": "command filter (POS_REF_MODE 0)", "seeds": list(ss),
+                  "laws": {c: study_law(out, c, ss, p, flights) for c in controllers}}
     return {"protocols": res, "claims": claims(res)}
 
 
-def study_tables(st: dict, seeds=SEEDS) -> str:
+def study_tables(st: dict) -> str:
     """The fair-comparison section's tables in Markdown."""
     parts = []
-    head = ("| protocol | law | best seed | total IAE | x–y IAE | z IAE | total without SMC's offset | "
+    head = ("| protocol | law | seeds | best seed | total IAE | x–y IAE | z IAE | total without SMC's offset | "
             "mean ± std total IAE | 3-D RMSE (mm) | saturated | max tilt (rad) | total IAE, analytic references |\n"
-            "|---|---|---:|---:|---:|---:|---:|---:|---:|---:|---:|---:|")
+            "|---|---|---:|---:|---:|---:|---:|---:|---:|---:|---:|---:|---:|")
     rows = [head]
     for p, r in st["protocols"].items():
         for c, L in r["laws"].items():
             b = L["best"]
             m, sd = L["mean_std"]["iae"]["total"]
             wo = _g(b["iae_without_offset"]) if "iae_without_offset" in b else "–"
-            rows.append(f"| {p if c == next(iter(r['laws'])) else ''} | {c} | {L['best_seed']} | {_g(b['iae']['total'])} "
+            rows.append(f"| {p if c == next(iter(r['laws'])) else ''} | {c} | {len(r['seeds'])} | {L['best_seed']} | "
+                        f"{_g(b['iae']['total'])} "
                         f"| {_g(b['iae']['xy'])} | {_g(b['iae']['z'])} | {wo} | {_g(m)} ± {_g(sd)} | "
                         f"{1000 * b['rmse_3d_m']:.2f} | {100 * b['saturated']:.2f} % | {b['tilt_max_rad']:.3f} | "
                         f"{_g(L['analytic']['iae'])}" + ("" if L["analytic"]["outcome"] == "COMPLETED"
@@ -492,23 +500,26 @@ def default_gains(out: Path, controller: str, seeds, protocol: str = "a") -> str
 
 
 def reproduce(out: Path, workers: int, controllers=CONTROLLERS, seeds=SEEDS, scheduler: str | None = None,
-              pso: dict = PAPER_PSO, protocols=PROTOCOLS) -> dict:
+              pso: dict = PAPER_PSO, protocols=PROTOCOLS, study_seeds: dict | None = None) -> dict:
     """Everything of the Results section into ``out``; returns what results.json holds.
     ``pso`` other than the paper's (10 × 50) is for smoke tests. The paper's protocol (a)
-    is always run; ``protocols`` adds the fair-comparison study's."""
+    is always run; ``protocols`` adds the fair-comparison study's, with ``seeds`` or, for a
+    study not yet flown in full, the seeds of ``study_seeds`` {protocol: seeds}."""
     protocols = tuple(dict.fromkeys(("a", *protocols)))
-    timing = run_campaigns(out, controllers, seeds, workers, scheduler, pso, protocols)
+    seeds_by = {p: (study_seeds or {}).get(p, seeds) for p in protocols}
+    timing = run_campaigns(out, controllers, seeds_by, workers, scheduler, pso, protocols)
     r = results(out, controllers, seeds)
     figures(out, r, seeds)
     text = tables(r, seeds)
     if protocols != ("a",):
-        r["study"] = study(out, controllers, seeds, protocols)
-        text += "\n## The fair comparison\n\n" + study_tables(r["study"], seeds)
-        study_figures(out, r["study"], seeds)
-    shipped = "c" if "c" in protocols else "a"
+        r["study"] = study(out, controllers, seeds_by, protocols)
+        text += "\n## The fair comparison\n\n" + study_tables(r["study"])
+        study_figures(out, r["study"], seeds_by)
+    # the flight controller's defaults: the best of (c) once it has every seed, else of (a)
+    shipped = "c" if "c" in protocols and tuple(seeds_by["c"]) == tuple(seeds) else "a"
     (out / "gains").mkdir(exist_ok=True)
     for c in controllers:
-        (out / "gains" / f"{c}.yaml").write_text(default_gains(out, c, seeds, shipped))
+        (out / "gains" / f"{c}.yaml").write_text(default_gains(out, c, seeds_by[shipped], shipped))
     (out / "results.md").write_text(text)
     timing_path = out / "timing.json"
     done = json.loads(timing_path.read_text()) if timing_path.exists() else {}
@@ -518,14 +529,14 @@ def reproduce(out: Path, workers: int, controllers=CONTROLLERS, seeds=SEEDS, sch
     return r
 
 
-def study_figures(out: Path, st: dict, seeds=SEEDS) -> list[Path]:
-    """Convergence of every protocol's campaigns, and the best flights' tracking errors per protocol."""
+def study_figures(out: Path, st: dict, seeds_by: dict) -> list[Path]:
+    """Convergence of every protocol's campaigns."""
     from gcs import plots
 
     fig_dir = out / "figures"
     paths = []
     for p, r in st["protocols"].items():
-        hist = {c: {s: campaign_result(out, c, s, p)["convergence"] for s in seeds} for c in r["laws"]}
+        hist = {c: {s: campaign_result(out, c, s, p)["convergence"] for s in seeds_by[p]} for c in r["laws"]}
         paths.append(plots.convergence_by_controller(hist, fig_dir / f"convergence_{p}.png"))
     return paths
 

@@ -1,4 +1,4 @@
-# best of 500 trials, total IAE 0.84489251157687473
+# best of 500 trials, total IAE 0.84489253585289015
 controller: smc
 K1: 6.812981128692627
 K2: 19.900836944580078

@@ -1,4 +1,4 @@
-# best of 500 trials, total IAE 0.84058401023319806
+# best of 500 trials, total IAE 0.84058389983218085
 controller: smc
 K1: 14.682669639587402
 K2: 12.680590629577637
