@@ -102,7 +102,8 @@ def load_bounds(controller: str, path: str | Path | None = None, patterns=None) 
             other = others.get(key) or next((p for p in PARAMS if p.key == key), None)
             why = (f"a gain of {other.section}, not of {controller}" if other is not None and other.section in CONTROLLERS
                    else f"{other.name} is an integer: fix it with --set, it cannot be tuned" if other is not None
-                   and other.type != REAL32 else "not a flight-controller gain" if other is not None else "unknown")
+                   and other.type != REAL32 else "not a flight-controller gain" if other is not None
+                   else f"not a {controller} gain")
             raise ConfigError(f"{path}: {key}: {why} (tunable: {', '.join(specs)})")
         scale = "lin"
         if isinstance(value, list) and len(value) == 3:
@@ -246,6 +247,11 @@ class Worker:
         return summary
 
 
+def scenario_of(key) -> int:
+    """The scenario a pool's trial key names: (iteration, particle, scenario); any other key, 0."""
+    return key[2] if isinstance(key, tuple) and len(key) > 2 else 0
+
+
 class LocalPool:
     """Trials on ``workers`` threads on this machine, each with a persistent pair per scenario
     (``vehicles``: the simulator's vehicle file of each, None its default); a thread's pairs
@@ -260,7 +266,7 @@ class LocalPool:
                          for s, v in enumerate(vehicles)] for k in range(workers)]
 
     def fly(self, trials: list, timeout_s: float, on_result) -> None:
-        """Fly ``trials`` [(key, params)], key (iteration, particle, scenario), calling
+        """Fly ``trials`` [(key, params)], key (iteration, particle, scenario) or any other, calling
         ``on_result(key, summary)`` as each lands; a trial failing TRIAL_RETRIES + 1 times
         stops the rest and raises CampaignError."""
         jobs: queue.Queue = queue.Queue()
@@ -274,7 +280,7 @@ class LocalPool:
                     key, params = jobs.get_nowait()
                 except queue.Empty:
                     return
-                w = pairs[key[2]]
+                w = pairs[scenario_of(key)]
                 for attempt in range(TRIAL_RETRIES + 1):
                     try:
                         s = w.fly(params, timeout_s)

@@ -19,7 +19,7 @@ import threading
 import uuid
 from pathlib import Path
 
-from gcs.campaign import TRIAL_RETRIES, CampaignError, Worker
+from gcs.campaign import TRIAL_RETRIES, CampaignError, Worker, scenario_of
 from gcs.missionfile import Mission
 
 CONNECT_TIMEOUT_S = 10.0
@@ -104,7 +104,8 @@ class DaskPool:
         failed for good is raised once the others have landed, so none is lost."""
         from distributed import as_completed
 
-        futures = {self._submit(params, timeout_s, False, f"trial-{key[0]}-{key[1]}-{key[2]}", key[2]): key
+        futures = {self._submit(params, timeout_s, False, "trial-" + "-".join(map(str, key if isinstance(key, tuple)
+                                                                                   else (key,))), scenario_of(key)): key
                    for key, params in trials}
         error = None
         for fut in as_completed(futures, loop=self.client.loop):

@@ -250,8 +250,8 @@ def campaign_throughput(mission: Mission, controller: str, workers: int, mission
 
     pool = LocalPool(controller, mission, workers, out / "campaign-logs")
     try:
-        for w in pool.workers:
-            w.start()
+        for pairs in pool.workers:
+            pairs[0].start()
         rates = []
         for _ in range(batches):
             t0 = time.perf_counter()

@@ -71,7 +71,10 @@ def test_fly_from_any_directory_flies_the_figure8_with_the_law_the_gains_file_na
     s = json.loads((cwd / "run" / "summary.json").read_text())
     committed = json.loads((PID_BEST.parent / "best" / "summary.json").read_text())
     assert s["controller"] == "pid" and s["mission"] == "missions/figure8.yaml"
-    assert s["iae"] == committed["iae"] and s["gains"] == committed["gains"]   # the committed flight, bit for bit
+    assert s["iae"] == committed["iae"]                                        # the committed flight, bit for bit
+    assert {k: s["gains"][k] for k in committed["gains"]} == committed["gains"]
+    assert {k: v for k, v in s["gains"].items() if k not in committed["gains"]} == \
+        {"POS_FILT_W": 30.0, "POS_TILT_MAX": 0.5, "POS_REF_MODE": 0.0}         # parameters added since: defaults
 
 
 def test_fly_claims_the_first_free_instance_from_its_instance_flag(flown_elsewhere):
