@@ -1,0 +1,16 @@
+# best of 500 trials, total IAE with tilt ≤ 0.5, tilt_rate ≤ 3, saturation ≤ 0 0.63880244570028577
+controller: backstepping
+alpha1: 61.357643127441406
+alpha2: 18.926973342895508
+alpha3: 1.2374415397644043
+alpha4: 0.8718209266662598
+alpha5: 2.712226152420044
+alpha6: 0.9715678095817566
+alpha7: 9.126279830932617
+alpha8: 12.17974853515625
+outer_loop:
+  kp: 50.0
+  kd: 15.055937767028809
+  omega_f: 16.822521209716797
+  tilt_max: 0.5
+  ref_mode: 0.0
