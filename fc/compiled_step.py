@@ -117,6 +117,15 @@ def _attitude(k, x, Om, phid, phid_dot, phid_ddot, thd, thd_dot, thd_ddot, psid,
 
 
 @njit(cache=True)
+def _sum3(a, i):
+    """a[i] + a[i + 1] + a[i + 2], left to right (as Python's sum of a 3-tuple)."""
+    t = 0.0
+    for j in range(3):
+        t += a[i + j]
+    return t
+
+
+@njit(cache=True)
 def step(k, inp, out):
     """One control period; out[FAULT] != 0 means a non-finite input (the plain path answers it)."""
     x = out[X:X + 12]
@@ -128,25 +137,11 @@ def step(k, inp, out):
     if not math.isfinite(s + Om):
         out[FAULT] = 1.0
         return
-    s = 0.0
-    for j in range(3):
-        s += inp[RPOS + j]
-    t = 0.0
-    for j in range(3):
-        t += inp[RVEL + j]
-    s = s + t
-    t = 0.0
-    for j in range(3):
-        t += inp[RACC + j]
-    s = s + t + inp[YAW] + inp[YAWR] + inp[YAWA]
-    t = 0.0
-    for j in range(3):
-        t += inp[RJERK + j]
-    s = s + t
-    t = 0.0
-    for j in range(3):
-        t += inp[RSNAP + j]
-    if not math.isfinite(s + t):
+    # the sums in Reference.finite()'s order, so an overflow faults on both paths alike
+    s = _sum3(inp, RPOS) + _sum3(inp, RVEL)
+    s = s + _sum3(inp, RACC) + inp[YAW] + inp[YAWR] + inp[YAWA]
+    s = s + _sum3(inp, RJERK)
+    if not math.isfinite(s + _sum3(inp, RSNAP)):
         out[FAULT] = 2.0
         return
     out[FAULT] = 0.0
