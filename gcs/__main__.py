@@ -4,7 +4,7 @@
   export   write a mission as a QGroundControl .plan or a QGC WPL 110 .waypoints file
   upload   upload a mission (.yaml, .plan, .waypoints) to a flight controller
   fly      fly a mission and print IAE, ISE, ITAE, ITSE (launches its own pair by default)
-  tune     PSO tuning campaign: repeated missions on parallel pairs, resumable
+  tune     tuning campaign (PSO, CMA-ES, Optuna): repeated missions on parallel pairs, resumable
   report   compare finished flights or campaigns (Markdown table, overlaid figures)
   reproduce  the paper's comparison end to end (15 campaigns, robustness, tables, figures),
            or --check: re-fly the committed seed-0 best gains against the committed table
@@ -26,6 +26,7 @@ from pathlib import Path
 
 from quadlib.config import ConfigError
 from quadlib.params import CONTROLLERS
+from gcs.optimizers import OPTIMIZERS
 from quadlib.indices import INDEX_NAMES
 
 DEFAULT_MISSION = "missions/figure8.yaml"     # shipped in the package too (gcs/missions/)
@@ -239,8 +240,7 @@ def cmd_fly(args) -> int:
 
 
 def cmd_tune(args) -> int:
-    from gcs import campaign, objective
-    from gcs.pso import PSOConfig
+    from gcs import campaign, objective, optimizers
 
     mission = _mission(args.mission)
     space = campaign.load_bounds(args.controller, args.bounds, args.params)
@@ -254,8 +254,9 @@ def cmd_tune(args) -> int:
     scenarios = tuple(campaign.Scenario.load(f) for f in args.scenarios or ())
     if args.robust != "mean" and not scenarios:
         raise ConfigError("--robust: needs --scenarios (the vehicle files the gains are flown on)")
-    cfg = PSOConfig(particles=args.particles, iterations=args.iterations, inertia=args.inertia,
-                    cognitive=args.cognitive, social=args.social, seed=args.seed)
+    cfg = optimizers.config(args.optimizer, args.particles, args.iterations, args.seed,
+                            pso=dict(inertia=args.inertia, cognitive=args.cognitive, social=args.social),
+                            sigma0=args.sigma0, storage=args.storage)
     workers = args.workers or os.cpu_count() or 1
     out = Path(args.out)
     pool, where = None, f"{workers} pairs" + (" per scenario" if scenarios else "")
@@ -270,8 +271,9 @@ def cmd_tune(args) -> int:
         where = f"the Dask cluster at {args.scheduler} ({pool.threads()} worker threads)"
     n_sc = max(1, len(scenarios))
     on = f" x {n_sc} scenarios ({', '.join(sc.name for sc in scenarios)}, {args.robust})" if scenarios else ""
-    print(f"tuning {args.controller}: {len(space.keys)} parameters ({', '.join(space.names)}), {cfg.particles} "
-          f"particles x {cfg.iterations} iterations{on} = {cfg.particles * cfg.iterations * n_sc} missions on "
+    print(f"tuning {args.controller} with {args.optimizer}: {len(space.keys)} parameters ({', '.join(space.names)}), "
+          f"{cfg.particles} candidates x {cfg.iterations} iterations{on} = {cfg.particles * cfg.iterations * n_sc} "
+          f"missions on "
           f"{where}, seed {cfg.seed}; minimising {goal.describe()}"
           + (f"; fixed {', '.join(f'{k}={v:g}' for k, v in fixed.items())}" if fixed else ""), flush=True)
     try:
@@ -413,12 +415,21 @@ def parser() -> argparse.ArgumentParser:
     signing(s, "sign with the passphrase in FILE (and, for the pair fly starts, make its FC require it)")
     s.set_defaults(func=cmd_fly)
 
-    s = command("tune", "PSO tuning campaign (paper section 4): repeated missions on parallel pairs, resumable")
+    s = command("tune", "tuning campaign (PSO as in paper section 4, or CMA-ES, Optuna): repeated missions on "
+                        "parallel pairs, resumable")
     s.add_argument("--controller", choices=CONTROLLERS, required=True, help="the law to tune")
     s.add_argument("--mission", default=DEFAULT_MISSION, metavar="FILE", help="the fitness mission")
-    s.add_argument("--particles", type=_positive_int, default=10, help="swarm size")
-    s.add_argument("--iterations", type=_positive_int, default=50, help="PSO iterations")
-    s.add_argument("--seed", type=int, default=0, help="the swarm's random seed (the result depends only on it)")
+    s.add_argument("--optimizer", choices=OPTIMIZERS, default="pso", help="pso (the paper's), cmaes (the cma "
+                   "package), optuna-tpe, optuna-cmaes (Optuna's samplers); all but pso need the optimizers extra")
+    s.add_argument("--particles", type=_positive_int, default=10, help="candidates per iteration (PSO's swarm "
+                   "size, CMA-ES's population, Optuna's batch)")
+    s.add_argument("--iterations", type=_positive_int, default=50, help="iterations (batches of --particles "
+                   "missions each)")
+    s.add_argument("--seed", type=int, default=0, help="the optimizer's random seed (the result depends only on it)")
+    s.add_argument("--sigma0", type=float, metavar="FRACTION", help="cmaes: initial step as a fraction of each "
+                   "parameter's search range (default 0.25)")
+    s.add_argument("--storage", metavar="sqlite:///FILE", help="optuna-*: also record the study in this Optuna "
+                   "storage as trials land, for optuna-dashboard")
     s.add_argument("--workers", type=_positive_int, help="parallel local pairs; default: one per CPU core")
     s.add_argument("--instance", type=_instance, default=FIRST_CAMPAIGN_INSTANCE, metavar="I",
                    help="local pairs take the first free instances from I up, claimed")
@@ -441,9 +452,9 @@ def parser() -> argparse.ArgumentParser:
     s.add_argument("--scenarios", nargs="+", metavar="VEHICLE", help="vehicle files the simulator flies each "
                    "candidate on (robust fitness; the FC keeps its model); default: the simulator's own vehicle")
     s.add_argument("--robust", choices=("mean", "worst"), default="mean", help="how scenarios' fitness combine")
-    s.add_argument("--inertia", type=float, default=0.6, help="lambda of eq 43")
-    s.add_argument("--cognitive", type=float, default=1.8, help="r1 of eq 43")
-    s.add_argument("--social", type=float, default=1.8, help="r2 of eq 43")
+    s.add_argument("--inertia", type=float, help="pso: lambda of eq 43 (default 0.6)")
+    s.add_argument("--cognitive", type=float, help="pso: r1 of eq 43 (default 1.8)")
+    s.add_argument("--social", type=float, help="pso: r2 of eq 43 (default 1.8)")
     s.add_argument("--out", required=True, metavar="DIR", help="the campaign's folder (trials.jsonl, best.yaml, ...)")
     s.add_argument("--resume", action="store_true", help="continue the campaign in --out")
     s.set_defaults(func=cmd_tune)

@@ -1,9 +1,10 @@
-"""PSO tuning campaigns flown as real missions over MAVLink, in parallel, resumable.
+"""Tuning campaigns (PSO, or another optimizer of gcs.optimizers) flown as real missions
+over MAVLink, in parallel, resumable.
 
 Each trial is one full mission on a persistent simulator + flight-controller pair: the
-particle's gains by PARAM_SET (echo checked), vehicle reset, arm, start, touchdown, the
+candidate's gains by PARAM_SET (echo checked), vehicle reset, arm, start, touchdown, the
 indices read from the FC's log. Every finished trial is appended to ``trials.jsonl`` and
-fsynced before it counts; ``--resume`` replays the swarm from its seed and takes finished
+fsynced before it counts; ``--resume`` replays the optimizer from its seed and takes finished
 trials from the log instead of flying them, so it ends exactly where an uninterrupted run
 would. Gains are flown as the float32 values MAVLink carries, and those are what
 ``best.yaml`` records.
@@ -31,7 +32,8 @@ from gcs.link import Link, LinkError
 from gcs.missionfile import Mission
 from gcs.processes import FIRST_CAMPAIGN_INSTANCE, Pair, claim_instance, cpu_for
 from gcs.objective import PENALTY, Objective
-from gcs.pso import PSO, PSOConfig
+from gcs import optimizers
+from gcs.pso import PSOConfig
 from quadlib import flightlog
 from quadlib.config import ConfigError, load_yaml_mapping, number
 from quadlib.params import BY_NAME, CONTROLLERS, OUTER_LOOP, PARAMS, REAL32, controller_params, section_params
@@ -401,13 +403,14 @@ class Scenario:
         return Path(self.file).stem
 
 
-def run(controller: str, mission: Mission, space: Space, cfg: PSOConfig, out: Path, workers: int = 1,
+def run(controller: str, mission: Mission, space: Space, cfg, out: Path, workers: int = 1,
         resume: bool = False, trial_timeout_s: float = 120.0, progress=True, pool=None,
         first_instance: int = FIRST_INSTANCE, objective: Objective = Objective(), scenarios=(),
         fixed: dict | None = None) -> dict:
-    """The campaign; trials fly on ``pool`` (a LocalPool or gcs.cluster.DaskPool), by
+    """The campaign of optimizer ``cfg`` (gcs.optimizers: PSOConfig, CmaesConfig,
+    OptunaConfig); trials fly on ``pool`` (a LocalPool or gcs.cluster.DaskPool), by
     default on ``workers`` local pairs claiming instances from ``first_instance`` up. The
-    pool only flies: the swarm, the trial log and every decision stay here, so the result
+    pool only flies: the optimizer, the trial log and every decision stay here, so the result
     does not depend on where trials ran. Each candidate flies once per scenario (Scenario;
     none: the simulator's default vehicle) with the ``fixed`` parameters as well as its own,
     and scores ``objective.combine`` of its flights' ``objective.score``. A wrong
@@ -415,7 +418,7 @@ def run(controller: str, mission: Mission, space: Space, cfg: PSOConfig, out: Pa
     a campaign that cannot fly, CampaignError."""
     out.mkdir(parents=True, exist_ok=True)
     fixed = dict(fixed or {})
-    spec = {"controller": controller, "mission": mission.source, "space": space.describe(), "pso": asdict(cfg),
+    spec = {"controller": controller, "mission": mission.source, "space": space.describe(), **optimizers.spec(cfg),
             "penalty": PENALTY}
     # what the paper's campaign does not have is recorded only when used: earlier campaigns resume
     if objective != Objective():
@@ -433,8 +436,9 @@ def run(controller: str, mission: Mission, space: Space, cfg: PSOConfig, out: Pa
     else:
         spec_path.write_text(json.dumps(spec, indent=2, sort_keys=True) + "\n")
     log = TrialLog(out / "trials.jsonl")
-    pso = PSO(*space.search_bounds(), cfg)
-    swarm = pso.start()
+    opt = optimizers.make(cfg, *space.search_bounds(), space.names, space._log(),
+                          optimizers.campaign_id(out.resolve().name, spec))
+    scored = getattr(opt, "scored", None)   # an optimizer that records candidates as they land
     n_sc = max(1, len(scenarios))
     total = cfg.particles * cfg.iterations
     bar = Progress(total * n_sc, len(log.done)) if progress else None
@@ -443,9 +447,13 @@ def run(controller: str, mission: Mission, space: Space, cfg: PSOConfig, out: Pa
                              vehicles=tuple(sc.file for sc in scenarios) or (None,))
     flown = 0
     scores: dict = {}   # (iteration, particle) → the candidate's fitness over its scenarios
+    asked: list = []    # each iteration's candidates, search coordinates
+    history: list = []  # best fitness after each iteration
+    best = float("inf")
     try:
         for it in range(cfg.iterations):
-            params = [{**fixed, **space.params(x)} for x in swarm.x]
+            asked.append(opt.ask())
+            params = [{**fixed, **space.params(x)} for x in asked[it]]
             for j in range(cfg.particles):
                 for sc in range(n_sc):
                     rec = log.done.get((it, j, sc))
@@ -455,24 +463,34 @@ def run(controller: str, mission: Mission, space: Space, cfg: PSOConfig, out: Pa
             todo = [((it, j, sc), params[j]) for j in range(cfg.particles) for sc in range(n_sc)
                     if (it, j, sc) not in log.done]
 
+            def candidate(j, it=it):
+                """The fitness of candidate j over its scenarios, None while some are still flying."""
+                recs = [log.done.get((it, j, sc)) for sc in range(n_sc)]
+                return None if None in recs else objective.combine([r["fitness"] for r in recs])
+
             def landed(key, summary, it=it):
                 rec = {"iteration": key[0], "particle": key[1], "params": params[key[1]],
                        "fitness": objective.score(summary), "summary": summary}
                 if scenarios:
                     rec["scenario"] = key[2]
                 log.append(rec)
+                f = candidate(key[1])
+                if scored and f is not None:
+                    scored(key[1], f, params[key[1]])
                 if bar:
-                    bar.update(len(log.done), min(swarm.g_fit, _best(log) if n_sc == 1 else swarm.g_fit),
-                               it + 1, cfg.iterations)
+                    bar.update(len(log.done), min(best, _best(log) if n_sc == 1 else best), it + 1, cfg.iterations)
             pool.fly(todo, trial_timeout_s, landed)
             flown += len(todo)
-            fits = []
-            for j in range(cfg.particles):
-                scores[(it, j)] = objective.combine([log.done[(it, j, sc)]["fitness"] for sc in range(n_sc)])
-                fits.append(scores[(it, j)])
-            pso.tell(swarm, fits)
+            fits = [candidate(j) for j in range(cfg.particles)]
+            for j, f in enumerate(fits):
+                scores[(it, j)] = f
+                if scored:   # a resumed campaign's candidates too (already recorded ones are skipped)
+                    scored(j, f, params[j])
+            opt.tell(fits)
+            best = min(best, *fits)
+            history.append(best)
             if bar:
-                bar.update(len(log.done), swarm.g_fit, it + 1, cfg.iterations, iteration_done=True)
+                bar.update(len(log.done), best, it + 1, cfg.iterations, iteration_done=True)
         best_it, best_j = min(scores, key=lambda k: (scores[k], k[0], k[1]))
         best_rec = log.done[(best_it, best_j, 0)]
         _fly_best(pool, best_rec, out / "best", trial_timeout_s, objective)
@@ -481,17 +499,19 @@ def run(controller: str, mission: Mission, space: Space, cfg: PSOConfig, out: Pa
         log.close()
         if bar:
             bar.close()
-    (out / "best.yaml").write_text(f"# best of {total} trials, {objective.describe()} {swarm.g_fit:.17g}\n"
+    (out / "best.yaml").write_text(f"# best of {total} trials, {objective.describe()} {best:.17g}\n"
                                    + yaml.safe_dump(gains_file(controller, best_rec["summary"]["gains"]),
                                                     sort_keys=False))
-    result = {"controller": controller, "best_fitness": swarm.g_fit, "best_params": space.params(swarm.g),
-              "convergence": swarm.history, "trials": total, "trials_flown_now": flown}
+    result = {"controller": controller, "best_fitness": best, "best_params": space.params(asked[best_it][best_j]),
+              "convergence": history, "trials": total, "trials_flown_now": flown}
+    if not isinstance(cfg, PSOConfig):   # a PSO campaign's result.json reads as it always did
+        result["optimizer"] = {"name": optimizers.name_of(cfg), "library": optimizers.library(cfg)}
     if objective != Objective() or scenarios or fixed:
         result.update(objective=objective.describe(), fixed=fixed,
                       scenarios={sc.name: log.done[(best_it, best_j, k)]["fitness"] for k, sc in enumerate(scenarios)})
     (out / "result.json").write_text(json.dumps(result, indent=2) + "\n")
     from gcs import plots
-    plots.convergence({controller: swarm.history}, out / "convergence.png")
+    plots.convergence({controller: history}, out / "convergence.png")
     return result
 
 
