@@ -310,10 +310,10 @@ def cmd_reproduce(args) -> int:
         print(f"gcs: --controllers: unknown {', '.join(bad)} (choose from {', '.join(CONTROLLERS)})", file=sys.stderr)
         return EXIT_USAGE
     protocols = tuple(args.protocols.split(","))
-    bad = [p for p in protocols if p not in reproduce.PROTOCOLS]
+    known = (*reproduce.PROTOCOLS, "o")
+    bad = [p for p in protocols if p not in known]
     if bad:
-        print(f"gcs: --protocols: unknown {', '.join(bad)} (choose from {', '.join(reproduce.PROTOCOLS)})",
-              file=sys.stderr)
+        print(f"gcs: --protocols: unknown {', '.join(bad)} (choose from {', '.join(known)})", file=sys.stderr)
         return EXIT_USAGE
     committed = Path(args.results)
     if args.check:
@@ -472,9 +472,9 @@ def parser() -> argparse.ArgumentParser:
     s.add_argument("--scheduler", metavar="URL", help="fly the campaigns on a Dask cluster (see tune)")
     s.add_argument("--particles", type=_positive_int, default=10, help="the paper's 10 (smaller: smoke tests)")
     s.add_argument("--iterations", type=_positive_int, default=50, help="the paper's 50 (smaller: smoke tests)")
-    s.add_argument("--protocols", default="a,b,c", help="the study's protocols, comma-separated: a the paper's "
+    s.add_argument("--protocols", default="a,b,c,o", help="the study's protocols, comma-separated: a the paper's "
                    "(always run), b outer loop and filter tuned with each law, c b with physical limits and robust "
-                   "fitness (README Results)")
+                   "fitness, o the four optimizers on b's parameters at 500 and 50 missions (README Results)")
     s.add_argument("--check", action="store_true", help="only re-fly the committed seed-0 best gains and compare")
     s.add_argument("--results", default="results", metavar="DIR", help="the committed results")
     s.set_defaults(func=cmd_reproduce)

@@ -504,9 +504,12 @@ def reproduce(out: Path, workers: int, controllers=CONTROLLERS, seeds=SEEDS, sch
     """Everything of the Results section into ``out``; returns what results.json holds.
     ``pso`` other than the paper's (10 × 50) is for smoke tests. The paper's protocol (a)
     is always run; ``protocols`` adds the fair-comparison study's, with ``seeds`` or, for a
-    study not yet flown in full, the seeds of ``study_seeds`` {protocol: seeds}."""
-    protocols = tuple(dict.fromkeys(("a", *protocols)))
-    seeds_by = {p: (study_seeds or {}).get(p, seeds) for p in protocols}
+    study not yet flown in full, the seeds of ``study_seeds`` {protocol: seeds}; "o" adds
+    the optimizers' comparison at equal budget (gcs.optimizer_study, on protocol b's
+    parameters: ``pso``'s budget and a tenth of its iterations)."""
+    compare = "o" in protocols
+    protocols = tuple(dict.fromkeys(("a", *(p for p in protocols if p != "o"))))
+    seeds_by = {p: (study_seeds or {}).get(p, seeds) for p in (*protocols, "o")}
     timing = run_campaigns(out, controllers, seeds_by, workers, scheduler, pso, protocols)
     r = results(out, controllers, seeds)
     figures(out, r, seeds)
@@ -515,6 +518,14 @@ def reproduce(out: Path, workers: int, controllers=CONTROLLERS, seeds=SEEDS, sch
         r["study"] = study(out, controllers, seeds_by, protocols)
         text += "\n## The fair comparison\n\n" + study_tables(r["study"])
         study_figures(out, r["study"], seeds_by)
+    if compare:
+        from gcs import optimizer_study
+
+        budgets = optimizer_study.budgets_for(pso)
+        timing.update(optimizer_study.run(out, controllers, seeds_by["o"], workers, budgets, pso))
+        r["optimizers"] = optimizer_study.results(out, controllers, seeds_by["o"], budgets, pso)
+        text += "\n## Optimizers at equal budget\n\n" + optimizer_study.tables(r["optimizers"])
+        optimizer_study.figures(out, r["optimizers"])
     # the flight controller's defaults: the best of (c) once it has every seed, else of (a)
     shipped = "c" if "c" in protocols and tuple(seeds_by["c"]) == tuple(seeds) else "a"
     (out / "gains").mkdir(exist_ok=True)

@@ -1,0 +1,77 @@
+"""GIVEN the optimizers' comparison (gcs.optimizer_study) at a tiny budget THEN every method's
+campaign is flown once and kept, PSO's at the protocol's budget is protocol b's own, and the
+table's numbers are those of the campaigns' own result files (recomputed here by hand)."""
+from __future__ import annotations
+
+import json
+import statistics
+
+import pytest
+
+from gcs import optimizer_study as study
+from gcs import optimizers
+
+TINY = dict(particles=2, iterations=2)
+
+
+def test_missions_to_within_reads_the_first_iteration_at_or_under_the_target():
+    conv = [5.0, 3.0, 1.02, 1.0]
+    assert study.missions_to(conv, 10, 1.01 * 1.0) == 40
+    assert study.missions_to(conv, 10, 1.05) == 30
+    assert study.missions_to(conv, 10, 0.5) is None
+
+
+def test_the_budgets_are_the_protocols_and_a_tenth_of_its_iterations():
+    assert study.budgets_for(dict(particles=10, iterations=50)) == {
+        "500": dict(particles=10, iterations=50), "50": dict(particles=10, iterations=5)}
+    assert study.budgets_for(TINY) == {"4": TINY, "2": dict(particles=2, iterations=1)}
+
+
+@pytest.fixture(scope="module")
+def flown(tmp_path_factory):
+    out = tmp_path_factory.mktemp("opt")
+    timing = study.run(out, ("pid",), (0,), 2, pso=TINY)
+    return out, timing
+
+
+def test_each_method_flies_each_budget_and_seed_once_and_a_rerun_flies_nothing(flown):
+    out, timing = flown
+    assert len(timing) == 4 * 2                  # 4 methods x 2 budgets x 1 seed
+    # PSO at the protocol's budget is protocol b's campaign: flown into campaigns-b/, found there after
+    assert (out / "campaigns-b" / "pid-seed0" / "result.json").exists()
+    assert study.campaign_dir(out, "pso", "4", "pid", 1, pso=TINY) == out / "campaigns-b" / "pid-seed1"
+    assert study.campaign_dir(out, "pso", "2", "pid", 1, pso=TINY) == out / "optimizers" / "pso-2" / "pid-seed1"
+    assert study.run(out, ("pid",), (0,), 2, pso=TINY) == {}
+
+
+def test_results_and_table_are_the_campaigns_own_numbers(flown):
+    out, _ = flown
+    res = study.results(out, ("pid",), (0,), pso=TINY)
+    runs = {(m, b, s): json.loads((study.campaign_dir(out, m, b, "pid", s, pso=TINY) / "result.json").read_text())
+            for m in optimizers.OPTIMIZERS for b in ("4", "2") for s in (0,)}
+    best = min(r["best_fitness"] for r in runs.values())
+    law = res["laws"]["pid"]
+    assert law["best_known"] == best
+    for (m, b, s), r in runs.items():
+        assert r.get("optimizer", {"name": "pso"})["name"] == m
+        assert len(r["convergence"]) == (2 if b == "4" else 1)
+        assert law["methods"][m][b]["per_seed"][str(s)] == r["best_fitness"]
+    for m in optimizers.OPTIMIZERS:
+        for b in ("4", "2"):
+            fits = [runs[(m, b, s)]["best_fitness"] for s in (0,)]
+            got = law["methods"][m][b]
+            assert got["best_fitness"]["min"] == min(fits) and got["best_fitness"]["max"] == max(fits)
+            assert got["best_fitness"]["std"] == 0.0    # one seed
+            reach = []
+            for s in (0,):   # by hand: the first iteration whose best is within 1 % of the best of all
+                conv = runs[(m, b, s)]["convergence"]
+                hit = [k for k, f in enumerate(conv) if f <= best * 1.01]
+                if hit:
+                    reach.append(2 * (hit[0] + 1))
+            assert got["seeds_within"] == len(reach)
+            assert got["missions_within"] == (statistics.median(reach) if reach else None)
+    text = study.tables(res)
+    assert sum(1 for line in text.splitlines() if line.startswith("| ") and "| 4 |" in line) == 4
+    assert f"| pid | {study._g(best)} |" in text
+    paths = study.figures(out, res)
+    assert [p.name for p in paths] == ["optimizers_pid.png"] and paths[0].stat().st_size > 10_000
