@@ -1,9 +1,18 @@
 """Session set-up: compile (or load from numba's cache) the simulator's and the flight
 controller's kernels once, before any test starts a process that would otherwise compile
-them on its own first start."""
+them on its own first start. And Ctrl-C reaches the processes the tests start."""
 from __future__ import annotations
 
+import signal
+
 import pytest
+
+# A suite started as a background job of a non-interactive shell (`.ci/run &`, nohup) inherits
+# SIGINT ignored, and so would every `gcs` it starts: Python then never raises KeyboardInterrupt
+# and the Ctrl-C tests (launch, fly) wait in vain. A handler of our own is reset to the default
+# at exec, so the children get a working SIGINT.
+if signal.getsignal(signal.SIGINT) is signal.SIG_IGN:
+    signal.signal(signal.SIGINT, signal.default_int_handler)
 
 
 @pytest.fixture(scope="session", autouse=True)
