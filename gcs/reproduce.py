@@ -249,7 +249,8 @@ def study_best_seed(out: Path, controller: str, seeds, protocol: str) -> int:
 def study_flights(out: Path, controllers, seeds, protocol: str) -> dict:
     """{(controller, slug): summary} of each law's best gains under ``protocol`` flown on every
     scenario of STUDY_SCENARIOS (two real processes per flight; the summary holds the flight's
-    metrics). Flights already made are kept."""
+    metrics). Flights already made with these gains are kept; one of other gains (an added seed
+    made another campaign the best) is flown again."""
     mission = missionfile.load_named(MISSION)
     flights = {}
     for c in controllers:
@@ -257,7 +258,7 @@ def study_flights(out: Path, controllers, seeds, protocol: str) -> dict:
         gains = json.loads((campaign_dir(out, c, s, protocol) / "best" / "summary.json").read_text())["gains"]
         for slug, label, dist in STUDY_SCENARIOS:
             d = out / "study" / protocol / f"{c}-{slug}"
-            if not (d / "summary.json").exists():
+            if not _flown_with(d, gains):
                 say(f"[study {protocol}] {c} (seed {s} gains): {label}")
                 vehicle = scenario_vehicle(out, slug, dist)
                 summary, data = flying.fly_on_new_pair(mission, c, gains, d / "fc-logs", 0.0,
@@ -271,7 +272,7 @@ def study_flights(out: Path, controllers, seeds, protocol: str) -> dict:
                 shutil.rmtree(d / "fc-logs", ignore_errors=True)
             flights[(c, slug)] = json.loads((d / "summary.json").read_text())
         d = out / "study" / protocol / f"{c}-analytic"
-        if not (d / "summary.json").exists():   # the same gains with POS_REF_MODE 1 instead of the filter
+        if not _flown_with(d, {**gains, "POS_REF_MODE": 1.0}):   # the same gains, POS_REF_MODE 1 for the filter
             say(f"[study {protocol}] {c} (seed {s} gains): nominal, analytic references")
             summary, data = flying.fly_on_new_pair(mission, c, {**gains, "POS_REF_MODE": 1}, d / "fc-logs", 0.0)
             summary["metrics"] = flightlog.flight_metrics(data)
@@ -279,6 +280,12 @@ def study_flights(out: Path, controllers, seeds, protocol: str) -> dict:
             shutil.rmtree(d / "fc-logs", ignore_errors=True)
         flights[(c, "analytic")] = json.loads((d / "summary.json").read_text())
     return flights
+
+
+def _flown_with(d: Path, gains: dict) -> bool:
+    """Whether ``d`` holds a finished flight of exactly ``gains``."""
+    path = d / "summary.json"
+    return path.exists() and json.loads(path.read_text()).get("gains") == gains
 
 
 def boundary_layer_offset(gains: dict, flight_time_s: float) -> float:
