@@ -433,11 +433,12 @@ def run(controller: str, mission: Mission, space: Space, cfg, out: Path, workers
             raise ConfigError(f"{out} already holds a campaign: pass --resume to continue it, or pick a new --out")
         if json.loads(spec_path.read_text()) != json.loads(json.dumps(spec)):
             raise ConfigError(f"{out}/campaign.json differs from this campaign's settings: cannot resume it")
-    else:
-        spec_path.write_text(json.dumps(spec, indent=2, sort_keys=True) + "\n")
-    log = TrialLog(out / "trials.jsonl")
+    # before anything is written: a storage that cannot hold the study is refused with nothing made
     opt = optimizers.make(cfg, *space.search_bounds(), space.names, space._log(),
                           optimizers.campaign_id(out.resolve().name, spec))
+    if not spec_path.exists():
+        spec_path.write_text(json.dumps(spec, indent=2, sort_keys=True) + "\n")
+    log = TrialLog(out / "trials.jsonl")
     scored = getattr(opt, "scored", None)   # an optimizer that records candidates as they land
     n_sc = max(1, len(scenarios))
     total = cfg.particles * cfg.iterations
@@ -458,8 +459,14 @@ def run(controller: str, mission: Mission, space: Space, cfg, out: Path, workers
                 for sc in range(n_sc):
                     rec = log.done.get((it, j, sc))
                     if rec is not None and rec["params"] != params[j]:
+                        also = "" if isinstance(cfg, PSOConfig) else \
+                            f" (or {optimizers.library(cfg)} asks other candidates than the version that flew it)"
                         raise ConfigError(f"{out}/trials.jsonl: trial ({it}, {j}) was flown with other gains: "
-                                          "the log belongs to another campaign")
+                                          f"the log belongs to another campaign{also}")
+                    if rec is not None and not (isinstance(rec["fitness"], (int, float))
+                                                and math.isfinite(rec["fitness"])):
+                        raise ConfigError(f"{out}/trials.jsonl: trial ({it}, {j}): fitness {rec['fitness']!r} "
+                                          "is not a finite number")
             todo = [((it, j, sc), params[j]) for j in range(cfg.particles) for sc in range(n_sc)
                     if (it, j, sc) not in log.done]
 

@@ -37,9 +37,16 @@ def campaign_dir(out: Path, method: str, budget: str, controller: str, seed: int
     return out / "optimizers" / f"{method}-{budget}" / f"{controller}-seed{seed}"
 
 
+def check_installed(methods=METHODS) -> None:
+    """A ConfigError (one line: the extra to install) before anything flies, for a library missing."""
+    for m in methods:
+        optimizers.config(m, 10, 1, 0)
+
+
 def run(out: Path, controllers, seeds, workers: int, budgets=None, pso: dict = PAPER_PSO,
-        methods=METHODS) -> dict:
-    """Every campaign of the comparison not yet finished in ``out``; wall seconds of each run now."""
+        methods=METHODS, scheduler: str | None = None) -> dict:
+    """Every campaign of the comparison not yet finished in ``out`` (on local pairs, or on the
+    Dask cluster at ``scheduler``); wall seconds of each run now."""
     budgets = budgets or budgets_for(pso)
     mission = missionfile.load_named("missions/figure8.yaml")
     todo = [(m, b, c, s) for b in budgets for m in methods for c in controllers for s in seeds
@@ -50,8 +57,13 @@ def run(out: Path, controllers, seeds, workers: int, budgets=None, pso: dict = P
         say(f"[optimizer campaign {k}/{len(todo)}] {m}, {b} missions: {c} seed {s} -> {d}")
         space, goal, _ = protocol_setup(out, c, "b")
         cfg = optimizers.config(m, budgets[b]["particles"], budgets[b]["iterations"], s)
+        pool = None
+        if scheduler:
+            from gcs import cluster
+            pool = cluster.DaskPool(scheduler, c, mission)
         t0 = time.monotonic()
-        campaign.run(c, mission, space, cfg, d, workers, resume=(d / "campaign.json").exists(), objective=goal)
+        campaign.run(c, mission, space, cfg, d, workers, resume=(d / "campaign.json").exists(), pool=pool,
+                     objective=goal)
         timing[f"{m}-{b}/{c}-seed{s}"] = time.monotonic() - t0
     return timing
 

@@ -19,9 +19,9 @@ Library settings, stated (everything not named is the library's default):
   N(0, 1) numbers from a PCG64 generator seeded with ``--seed`` (cma's ``randn`` option:
   cma's own ``seed`` would seed numpy's global generator, and treats 0 as "from the
   clock"). Its stopping rules are not obeyed: a campaign spends its whole budget.
-- ``optuna-tpe``: TPESampler(seed), all its defaults (the first 10 candidates are random,
-  n_startup_trials; constant_liar: a batch's later candidates see its earlier ones as
-  running).
+- ``optuna-tpe``: TPESampler(seed, multivariate, constant_liar), Optuna 5's defaults
+  written out (4.x had neither on): the first 10 candidates are random (n_startup_trials);
+  a batch's later candidates see its earlier ones as running.
 - ``optuna-cmaes``: CmaEsSampler(seed, popsize = ``--particles``, n_startup_trials = 0),
   so each batch after the first is one CMA generation; x0 the middle and sigma0 a sixth of
   the range (its defaults). Its first batch is random (its RandomSampler, seeded): Optuna's
@@ -42,6 +42,8 @@ from __future__ import annotations
 
 import hashlib
 import json
+import sys
+import threading
 from dataclasses import asdict, dataclass, field
 from importlib import metadata
 
@@ -51,7 +53,10 @@ from gcs.pso import PSO, PSOConfig
 from quadlib.config import ConfigError
 
 OPTIMIZERS = ("pso", "cmaes", "optuna-tpe", "optuna-cmaes")
-EXTRA = {"cmaes": ("cma", "cma"), "optuna-tpe": ("optuna", "optuna"), "optuna-cmaes": ("optuna", "optuna")}
+# the modules each needs (import name, distribution); the first names the library recorded in result.json
+EXTRA = {"cmaes": (("cma", "cma"),), "optuna-tpe": (("optuna", "optuna"),),
+         "optuna-cmaes": (("optuna", "optuna"), ("cmaes", "cmaes"))}
+OPTUNA_SEED_MAX = 2**32 - 1   # Optuna's samplers take numpy's legacy seeds
 
 
 @dataclass(frozen=True)
@@ -103,7 +108,7 @@ def library(cfg) -> str:
     """The library and version a campaign's candidates come from (result.json)."""
     if isinstance(cfg, PSOConfig):
         return "gcs.pso (eq 43-44)"
-    dist = EXTRA[name_of(cfg)][1]
+    dist = EXTRA[name_of(cfg)][0][1]
     return f"{dist} {metadata.version(dist)}"
 
 
@@ -121,10 +126,13 @@ def config(name: str, particles: int, iterations: int, seed: int, *, pso: dict |
         raise ConfigError(f"--sigma0: only --optimizer cmaes takes it (not {name})")
     if storage is not None and not name.startswith("optuna-"):
         raise ConfigError(f"--storage: an Optuna storage, for --optimizer optuna-tpe or optuna-cmaes (not {name})")
-    if storage is not None and not storage.startswith("sqlite:///"):
+    if storage is not None and (not storage.startswith("sqlite:///") or len(storage) == len("sqlite:///")
+                                or "?" in storage):
         raise ConfigError(f"--storage {storage!r}: expected sqlite:///FILE")
-    if name != "pso":
-        module, dist = EXTRA[name]
+    if seed < 0 or (name.startswith("optuna-") and seed > OPTUNA_SEED_MAX):
+        top = f"..{OPTUNA_SEED_MAX} for Optuna" if name.startswith("optuna-") else " or more"
+        raise ConfigError(f"--seed {seed}: must be 0{top}")
+    for module, dist in EXTRA.get(name, ()):
         try:
             __import__(module)
         except ImportError:
@@ -189,14 +197,14 @@ def optuna_distributions(names, log, lower, upper) -> dict:
 def optuna_sampler(cfg: OptunaConfig):
     import optuna
 
-    if cfg.sampler == "tpe":
-        return optuna.samplers.TPESampler(seed=cfg.seed)
+    if cfg.sampler == "tpe":   # Optuna 5's defaults, stated: 4.x had neither
+        return optuna.samplers.TPESampler(seed=cfg.seed, multivariate=True, constant_liar=True)
     return optuna.samplers.CmaEsSampler(seed=cfg.seed, popsize=cfg.particles, n_startup_trials=0,
                                         warn_independent_sampling=False)
 
 
 class OptunaOptimizer:
-    def __init__(self, cfg: OptunaConfig, lower, upper, names, log, campaign_id: str = ""):
+    def __init__(self, cfg: OptunaConfig, lower, upper, names, log, campaign_id: tuple = ("", "")):
         import optuna
 
         optuna.logging.set_verbosity(optuna.logging.WARNING)
@@ -223,36 +231,57 @@ class OptunaOptimizer:
 
 
 class StudyRecord:
-    """The campaign as an Optuna study in ``storage`` (named after the campaign's folder),
-    one COMPLETE trial per finished candidate; a study of another campaign is refused."""
+    """The campaign as an Optuna study in ``storage``, one COMPLETE trial per finished
+    candidate. ``campaign_id``: (study name, digest of the campaign's settings); a study of
+    that name from another campaign, or not made by a campaign and not empty, is refused.
+    Candidates land from the pool's threads, so adding is locked; the storage is a side
+    channel, so a write that fails (a locked or full disk) is said once and the campaign
+    goes on (its trial log is the record)."""
 
-    def __init__(self, storage: str, campaign_id: str, dists: dict):
+    def __init__(self, storage: str, campaign_id: tuple, dists: dict):
         import optuna
 
-        self.optuna, self.dists = optuna, dists
-        name, digest = campaign_id.split("@", 1) if "@" in campaign_id else (campaign_id, "")
+        self.optuna, self.dists, self.storage = optuna, dists, storage
+        name, digest = campaign_id
         try:
             self.study = optuna.create_study(storage=storage, study_name=name, direction="minimize",
                                              load_if_exists=True)
-        except Exception as exc:   # the storage's own error (a bad path, not a database), in one line
-            raise ConfigError(f"--storage {storage}: {type(exc).__name__}: {exc}") from None
-        held = self.study.user_attrs.get("campaign")
-        if held is None:
-            self.study.set_user_attr("campaign", digest)
-        elif held != digest:
-            raise ConfigError(f"--storage {storage}: its study {name!r} belongs to another campaign")
-        self.done = {(t.user_attrs.get("batch"), t.user_attrs.get("candidate")) for t in self.study.get_trials()}
+            held = self.study.user_attrs.get("campaign")
+            if held is None and (self.study.get_trials() or self.study.direction.name != "MINIMIZE"):
+                raise ConfigError(f"--storage {storage}: it holds a study {name!r} that no campaign made: "
+                                  "use another file, or another --out folder name")
+            if held is None:
+                self.study.set_user_attr("campaign", digest)
+            elif held != digest:
+                raise ConfigError(f"--storage {storage}: its study {name!r} belongs to another campaign: "
+                                  "use another file, or another --out folder name")
+            self.done = {(t.user_attrs.get("batch"), t.user_attrs.get("candidate")) for t in self.study.get_trials()}
+        except ConfigError:
+            raise
+        except Exception as exc:   # the storage's own error (not a database, a directory): its first line
+            first = str(getattr(exc, "orig", None) or exc).splitlines()[0] if str(exc) else type(exc).__name__
+            raise ConfigError(f"--storage {storage}: {first}") from None
+        self.lock = threading.Lock()
+        self.failed = False
 
     def add(self, batch: int, j: int, params: dict, fitness: float, flown: dict) -> None:
-        if (batch, j) in self.done:
-            return
-        self.study.add_trial(self.optuna.trial.create_trial(
-            params=params, distributions=self.dists, value=float(fitness),
-            user_attrs={"batch": batch, "candidate": j, **{f"flown {k}": float(v) for k, v in flown.items()}}))
-        self.done.add((batch, j))
+        with self.lock:
+            if (batch, j) in self.done or self.failed:
+                return
+            try:
+                self.study.add_trial(self.optuna.trial.create_trial(
+                    params=params, distributions=self.dists, value=float(fitness),
+                    user_attrs={"batch": batch, "candidate": j, **{f"flown {k}": float(v) for k, v in flown.items()}}))
+            except Exception as exc:
+                self.failed = True
+                first = str(getattr(exc, "orig", None) or exc).splitlines()[0] if str(exc) else type(exc).__name__
+                print(f"gcs: warning: --storage {self.storage}: cannot record trials any more ({first}); the "
+                      "campaign goes on, its trial log holds every one", file=sys.stderr, flush=True)
+                return
+            self.done.add((batch, j))
 
 
-def make(cfg, lower, upper, names=(), log=(), campaign_id: str = ""):
+def make(cfg, lower, upper, names=(), log=(), campaign_id: tuple = ("", "")):
     """The optimizer of ``cfg`` over the box [lower, upper] (search coordinates)."""
     if isinstance(cfg, PSOConfig):
         return PSOOptimizer(cfg, lower, upper)
@@ -261,6 +290,6 @@ def make(cfg, lower, upper, names=(), log=(), campaign_id: str = ""):
     return OptunaOptimizer(cfg, lower, upper, names, log or (False,) * len(names), campaign_id)
 
 
-def campaign_id(name: str, spec_json: dict) -> str:
-    """``folder@sha256 of the campaign's settings``: ties an Optuna study to one campaign."""
-    return name + "@" + hashlib.sha256(json.dumps(spec_json, sort_keys=True).encode()).hexdigest()[:16]
+def campaign_id(name: str, spec_json: dict) -> tuple:
+    """(study name: the campaign's folder name, a digest of its settings): ties an Optuna study to one campaign."""
+    return name, hashlib.sha256(json.dumps(spec_json, sort_keys=True).encode()).hexdigest()[:16]

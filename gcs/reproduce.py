@@ -515,6 +515,10 @@ def reproduce(out: Path, workers: int, controllers=CONTROLLERS, seeds=SEEDS, sch
     the optimizers' comparison at equal budget (gcs.optimizer_study, on protocol b's
     parameters: ``pso``'s budget and a tenth of its iterations)."""
     compare = "o" in protocols
+    if compare:
+        from gcs import optimizer_study
+
+        optimizer_study.check_installed()   # before hours of campaigns, not after
     protocols = tuple(dict.fromkeys(("a", *(p for p in protocols if p != "o"))))
     seeds_by = {p: (study_seeds or {}).get(p, seeds) for p in (*protocols, "o")}
     timing = run_campaigns(out, controllers, seeds_by, workers, scheduler, pso, protocols)
@@ -526,10 +530,9 @@ def reproduce(out: Path, workers: int, controllers=CONTROLLERS, seeds=SEEDS, sch
         text += "\n## The fair comparison\n\n" + study_tables(r["study"])
         study_figures(out, r["study"], seeds_by)
     if compare:
-        from gcs import optimizer_study
-
         budgets = optimizer_study.budgets_for(pso)
-        timing.update(optimizer_study.run(out, controllers, seeds_by["o"], workers, budgets, pso))
+        timing.update(optimizer_study.run(out, controllers, seeds_by["o"], workers, budgets, pso,
+                                          scheduler=scheduler))
         r["optimizers"] = optimizer_study.results(out, controllers, seeds_by["o"], budgets, pso)
         text += "\n## Optimizers at equal budget\n\n" + optimizer_study.tables(r["optimizers"])
         optimizer_study.figures(out, r["optimizers"])

@@ -151,7 +151,7 @@ def test_the_study_record_adds_each_candidate_once_and_refuses_another_campaigns
     url = f"sqlite:///{tmp_path / 's.db'}"
     cfg = optimizers.config("optuna-tpe", 3, 2, 0, storage=url)
     for _ in range(2):                     # the second time: a resumed campaign replaying the same candidates
-        opt = optimizers.make(cfg, LO, HI, NAMES, LOG, "camp@abc")
+        opt = optimizers.make(cfg, LO, HI, NAMES, LOG, ("camp", "abc"))
         for _ in range(2):
             X = opt.ask()
             f = sphere(X)
@@ -164,4 +164,86 @@ def test_the_study_record_adds_each_candidate_once_and_refuses_another_campaigns
         [(b, j) for b in range(2) for j in range(3)]
     assert study.best_value == min(t.value for t in study.trials)
     with pytest.raises(ConfigError, match="belongs to another campaign"):
-        optimizers.make(cfg, LO, HI, NAMES, LOG, "camp@def")
+        optimizers.make(cfg, LO, HI, NAMES, LOG, ("camp", "def"))
+
+
+@pytest.mark.parametrize("name, seed, words", [
+    ("pso", -1, "--seed -1: must be 0 or more"),
+    ("cmaes", -3, "--seed -3: must be 0 or more"),
+    ("optuna-tpe", 2**32, "--seed 4294967296: must be 0..4294967295 for Optuna"),
+])
+def test_a_seed_the_library_cannot_take_is_refused(name, seed, words):
+    with pytest.raises(ConfigError) as exc:
+        optimizers.config(name, 10, 5, seed)
+    assert words in str(exc.value)
+
+
+def test_optuna_cmaes_without_the_cmaes_package_is_refused_before_anything_flies(monkeypatch):
+    import sys
+
+    monkeypatch.setitem(sys.modules, "cmaes", None)
+    with pytest.raises(ConfigError, match="needs the cmaes package"):
+        optimizers.config("optuna-cmaes", 10, 5, 0)
+
+
+@pytest.mark.parametrize("url", ["sqlite:///", "sqlite:///a.db?mode=ro", "sqlite://a.db"])
+def test_a_storage_url_that_names_no_file_is_refused(url):
+    with pytest.raises(ConfigError, match="expected sqlite:///FILE"):
+        optimizers.config("optuna-tpe", 10, 5, 0, storage=url)
+
+
+def test_a_storage_that_is_no_database_gets_one_line(tmp_path):
+    (tmp_path / "adir").mkdir()
+    (tmp_path / "text.db").write_text("not a database\n" * 100)
+    for target in ("adir", "text.db", "missing/parent.db"):
+        cfg = optimizers.config("optuna-tpe", 3, 2, 0, storage=f"sqlite:///{tmp_path / target}")
+        with pytest.raises(ConfigError) as exc:
+            optimizers.make(cfg, LO, HI, NAMES, LOG, ("camp", "abc"))
+        assert str(exc.value).startswith(f"--storage sqlite:///{tmp_path / target}: ")
+        assert "\n" not in str(exc.value), str(exc.value)
+
+
+def test_a_study_no_campaign_made_is_not_adopted(tmp_path):
+    import optuna
+
+    url = f"sqlite:///{tmp_path / 's.db'}"
+    other = optuna.create_study(storage=url, study_name="camp", direction="maximize")
+    other.add_trial(optuna.trial.create_trial(params={}, distributions={}, value=3.0))
+    cfg = optimizers.config("optuna-tpe", 3, 2, 0, storage=url)
+    with pytest.raises(ConfigError, match="holds a study 'camp' that no campaign made"):
+        optimizers.make(cfg, LO, HI, NAMES, LOG, ("camp", "abc"))
+    assert len(optuna.load_study(study_name="camp", storage=url).trials) == 1
+
+
+def test_candidates_landing_from_many_threads_are_recorded_once(tmp_path):
+    import threading
+
+    import optuna
+
+    url = f"sqlite:///{tmp_path / 's.db'}"
+    opt = optimizers.make(optimizers.config("optuna-tpe", 4, 1, 0, storage=url), LO, HI, NAMES, LOG, ("c", "d"))
+    X = opt.ask()
+    f = sphere(X)
+    threads = [threading.Thread(target=opt.scored, args=(j % 4, f[j % 4], {})) for j in range(16)]
+    for t in threads:
+        t.start()
+    for t in threads:
+        t.join()
+    assert sorted(t.user_attrs["candidate"] for t in optuna.load_study(study_name="c", storage=url).trials) == \
+        [0, 1, 2, 3]
+
+
+def test_a_storage_write_that_fails_is_said_once_and_the_campaign_goes_on(tmp_path, capsys):
+    url = f"sqlite:///{tmp_path / 's.db'}"
+    opt = optimizers.make(optimizers.config("optuna-tpe", 3, 1, 0, storage=url), LO, HI, NAMES, LOG, ("c", "d"))
+    X = opt.ask()
+
+    def broken(*a, **k):
+        raise OSError("disk full\nsecond line")
+
+    opt.record.study.add_trial = broken
+    for j, f in enumerate(sphere(X)):
+        opt.scored(j, f, {})
+    opt.tell(sphere(X))
+    err = capsys.readouterr().err
+    assert err.count("warning: --storage") == 1 and "disk full" in err and "second line" not in err
