@@ -18,7 +18,8 @@ import time
 from pathlib import Path
 
 from gcs import campaign, missionfile, optimizers
-from gcs.reproduce import PAPER_PSO, campaign_dir as study_dir, protocol_setup, say
+from gcs.objective import Objective
+from gcs.protocols import MISSION, PAPER_PSO, campaign_dir as study_dir, joint_params, say
 
 METHODS = optimizers.OPTIMIZERS
 WITHIN = 0.01
@@ -48,14 +49,14 @@ def run(out: Path, controllers, seeds, workers: int, budgets=None, pso: dict = P
     """Every campaign of the comparison not yet finished in ``out`` (on local pairs, or on the
     Dask cluster at ``scheduler``); wall seconds of each run now."""
     budgets = budgets or budgets_for(pso)
-    mission = missionfile.load_named("missions/figure8.yaml")
+    mission = missionfile.load_named(MISSION)
     todo = [(m, b, c, s) for b in budgets for m in methods for c in controllers for s in seeds
             if not (campaign_dir(out, m, b, c, s, budgets, pso) / "result.json").exists()]
     timing = {}
     for k, (m, b, c, s) in enumerate(todo, start=1):
         d = campaign_dir(out, m, b, c, s, budgets, pso)
         say(f"[optimizer campaign {k}/{len(todo)}] {m}, {b} missions: {c} seed {s} -> {d}")
-        space, goal, _ = protocol_setup(out, c, "b")
+        space, goal = campaign.load_bounds(c, None, joint_params(c)), Objective()   # protocol (b)
         cfg = optimizers.config(m, budgets[b]["particles"], budgets[b]["iterations"], s)
         pool = None
         if scheduler:

@@ -8,7 +8,6 @@ from __future__ import annotations
 
 import json
 import shutil
-import sys
 import time
 from pathlib import Path
 
@@ -18,6 +17,7 @@ import yaml
 from gcs import campaign, missionfile
 from gcs import fly as flying
 from gcs.objective import Objective
+from gcs.protocols import MISSION, PAPER_PSO, campaign_dir, joint_params, say
 from gcs.pso import PSOConfig
 from quadlib import flightlog
 from quadlib.config import load_yaml_mapping
@@ -26,10 +26,8 @@ from quadlib.params import CONTROLLERS, OUTER_LOOP, section_params
 from quadlib.simlink import f32
 from quadlib.vehicle import DEFAULT_VEHICLE, load_vehicle
 
-MISSION = "missions/figure8.yaml"
 SEEDS = (0, 1, 2, 3, 4)
 AXES = ("x", "y", "z", "total")
-PAPER_PSO = dict(particles=10, iterations=50)   # Table 1 / section 4; λ, r1, r2 are PSOConfig's defaults
 # Robustness scenarios (the paper has none): the true vehicle or its sensors differ from
 # what the gains were tuned on; the controllers keep the nominal model. Wind acts through
 # air drag, so that scenario adds 0.2 N·s/m of linear drag (an assumed rotor-drag order for
@@ -49,10 +47,6 @@ SCENARIOS = (
 )
 
 
-def say(text: str) -> None:
-    print(text, file=sys.stderr, flush=True)
-
-
 # The fair-comparison study (issue 16): three protocols, each 3 laws x 5 seeds x 10 x 50.
 #   a  the paper's, as written: the law's own gains in gcs/bounds/<law>.yaml, kp = 2, kd = 1
 #      and the 30 rad/s command filter fixed, fitness total IAE;
@@ -63,8 +57,6 @@ def say(text: str) -> None:
 #      saturation) and robust fitness: the mean of the nominal flight's and that of a vehicle
 #      with everything off at once (COMBINED); the robustness table flies each alone.
 # All three use the command filter for the attitude references' derivatives (POS_REF_MODE 0).
-OUTER_PARAMS = ("POS_KP", "POS_KD", "POS_FILT_W")
-LAW_GLOBS = {"smc": "SMC_*", "backstepping": "BS_*", "pid": "PID_*_?"}   # PID_N is not tuned (Table 1)
 PHYSICAL_LIMITS = (("tilt", 0.5), ("tilt_rate", 3.0), ("saturation", 0.0))
 ROBUST_FITNESS = ("nominal", "all-off")   # scenario slugs (SCENARIOS, COMBINED below): everything off at once
 PROTOCOLS = ("a", "b", "c")
@@ -73,15 +65,11 @@ PROTOCOL_TEXT = {"a": "the paper's protocol (law gains only; kp 2, kd 1, 30 rad/
                  "c": "(b) with physical limits and robust fitness"}
 
 
-def campaign_dir(out: Path, controller: str, seed: int, protocol: str = "a") -> Path:
-    return out / ("campaigns" if protocol == "a" else f"campaigns-{protocol}") / f"{controller}-seed{seed}"
-
-
 def protocol_setup(out: Path, controller: str, protocol: str):
     """(space, objective, scenarios) of one protocol for one law."""
     if protocol == "a":
         return campaign.load_bounds(controller), Objective(), ()
-    globs = (LAW_GLOBS[controller], *OUTER_PARAMS)
+    globs = joint_params(controller)
     if protocol == "b":
         return campaign.load_bounds(controller, None, globs), Objective(), ()
     space = campaign.load_bounds(controller, campaign.BOUNDS_DIR / f"{controller}-physical.yaml", globs)
