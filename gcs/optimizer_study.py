@@ -45,11 +45,12 @@ def check_installed(methods=METHODS) -> None:
 
 
 def run(out: Path, controllers, seeds, workers: int, budgets=None, pso: dict = PAPER_PSO,
-        methods=METHODS, scheduler: str | None = None) -> dict:
+        methods=METHODS, scheduler: str | None = None, mission=None) -> dict:
     """Every campaign of the comparison not yet finished in ``out`` (on local pairs, or on the
-    Dask cluster at ``scheduler``); wall seconds of each run now."""
+    Dask cluster at ``scheduler``; ``mission``: the figure-8, another for smoke tests); wall
+    seconds of each run now."""
     budgets = budgets or budgets_for(pso)
-    mission = missionfile.load_named(MISSION)
+    mission = mission or missionfile.load_named(MISSION)
     todo = [(m, b, c, s) for b in budgets for m in methods for c in controllers for s in seeds
             if not (campaign_dir(out, m, b, c, s, budgets, pso) / "result.json").exists()]
     timing = {}

@@ -1,4 +1,4 @@
-"""GIVEN the optimizers' comparison (gcs.optimizer_study) at a tiny budget THEN every method's
+"""GIVEN the optimizers' comparison (gcs.optimizer_study) at a tiny budget on a short mission THEN every method's
 campaign is flown once and kept, PSO's at the protocol's budget is protocol b's own, and the
 table's numbers are those of the campaigns' own result files (recomputed here by hand)."""
 from __future__ import annotations
@@ -29,8 +29,13 @@ def test_the_budgets_are_the_protocols_and_a_tenth_of_its_iterations():
 
 @pytest.fixture(scope="module")
 def flown(tmp_path_factory):
+    from gcs import missionfile
+    from tests.gcs.campaigns import MISSION
+
+    path = tmp_path_factory.mktemp("m") / "small8.yaml"
+    path.write_text(MISSION)
     out = tmp_path_factory.mktemp("opt")
-    timing = study.run(out, ("pid",), (0,), 2, pso=TINY)
+    timing = study.run(out, ("pid",), (0,), 2, pso=TINY, mission=missionfile.load(path))
     return out, timing
 
 
@@ -41,7 +46,7 @@ def test_each_method_flies_each_budget_and_seed_once_and_a_rerun_flies_nothing(f
     assert (out / "campaigns-b" / "pid-seed0" / "result.json").exists()
     assert study.campaign_dir(out, "pso", "4", "pid", 1, pso=TINY) == out / "campaigns-b" / "pid-seed1"
     assert study.campaign_dir(out, "pso", "2", "pid", 1, pso=TINY) == out / "optimizers" / "pso-2" / "pid-seed1"
-    assert study.run(out, ("pid",), (0,), 2, pso=TINY) == {}
+    assert study.run(out, ("pid",), (0,), 2, pso=TINY, mission=None) == {}
 
 
 def test_results_and_table_are_the_campaigns_own_numbers(flown):
