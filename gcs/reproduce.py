@@ -271,9 +271,13 @@ def study_flights(out: Path, controllers, seeds, protocol: str) -> dict:
 
 
 def _flown_with(d: Path, gains: dict) -> bool:
-    """Whether ``d`` holds a finished flight of exactly ``gains``."""
+    """Whether ``d`` holds a finished flight of ``gains`` (the flight's summary may list more
+    parameters: those the FC held at their defaults)."""
     path = d / "summary.json"
-    return path.exists() and json.loads(path.read_text()).get("gains") == gains
+    if not path.exists():
+        return False
+    flown = json.loads(path.read_text()).get("gains", {})
+    return all(flown.get(k) == v for k, v in gains.items())
 
 
 def boundary_layer_offset(gains: dict, flight_time_s: float) -> float:
