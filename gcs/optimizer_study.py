@@ -81,12 +81,15 @@ def missions_to(convergence, particles: int, target: float):
 
 
 def results(out: Path, controllers, seeds, budgets=None, pso: dict = PAPER_PSO, methods=METHODS) -> dict:
+    """The comparison's numbers for every (method, budget) flown for all ``seeds``."""
     budgets = budgets or budgets_for(pso)
     res = {"budgets": {b: dict(v) for b, v in budgets.items()}, "seeds": list(seeds), "within": WITHIN, "laws": {}}
     for c in controllers:
-        runs = {(m, b): {s: json.loads((campaign_dir(out, m, b, c, s, budgets, pso) / "result.json").read_text())
-                          for s in seeds}
-                for m in methods for b in budgets}
+        paths = {(m, b): [campaign_dir(out, m, b, c, s, budgets, pso) / "result.json" for s in seeds]
+                 for m in methods for b in budgets}
+        # a (method, budget) not flown for every seed yet is left out (a partial comparison reads as one)
+        runs = {k: {s: json.loads(p.read_text()) for s, p in zip(seeds, ps)}
+                for k, ps in paths.items() if all(p.exists() for p in ps)}
         best_known = min(r["best_fitness"] for by in runs.values() for r in by.values())
         target = best_known * (1 + WITHIN)
         law = {"best_known": best_known, "methods": {}}
@@ -117,6 +120,8 @@ def tables(res: dict) -> str:
         first = True
         for b in res["budgets"]:
             for m, by in law["methods"].items():
+                if b not in by:
+                    continue
                 r = by[b]
                 f = r["best_fitness"]
                 reach = "–" if r["missions_within"] is None else f"{r['missions_within']:g}"

@@ -1,0 +1,16 @@
+# best of 50 trials, total IAE 0.066532710319745392
+controller: backstepping
+alpha1: 18.352336883544922
+alpha2: 25.0
+alpha3: 17.272239685058594
+alpha4: 24.267696380615234
+alpha5: 7.639047145843506
+alpha6: 14.083186149597168
+alpha7: 2.7917749881744385
+alpha8: 4.586253643035889
+outer_loop:
+  kp: 0.5
+  kd: 10.0
+  omega_f: 61.504791259765625
+  tilt_max: 0.5
+  ref_mode: 0.0
