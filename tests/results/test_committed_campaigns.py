@@ -23,6 +23,9 @@ CAMPAIGNS = sorted(p.name for p in RESULTS.iterdir())   # no directory: an error
 # the fair-comparison study's protocols b and c (README Results), as far as they have been flown
 STUDY = sorted(f"{d.name}/{p.name}" for d in COMMITTED.glob("campaigns-*") for p in d.iterdir()
                if (p / "result.json").exists())
+# and the optimizers' comparison (README, issue 17): protocol b's parameters, another optimizer
+STUDY += sorted(f"optimizers/{d.name}/{p.name}" for d in (COMMITTED / "optimizers").iterdir() if d.is_dir()
+                for p in d.iterdir() if (p / "result.json").exists())
 
 
 def test_the_committed_campaigns_are_all_here():

@@ -80,3 +80,18 @@ def test_results_and_table_are_the_campaigns_own_numbers(flown):
     assert f"| pid | {study._g(best)} |" in text
     paths = study.figures(out, res)
     assert [p.name for p in paths] == ["optimizers_pid.png"] and paths[0].stat().st_size > 10_000
+
+
+def test_the_committed_comparison_is_the_committed_campaigns_and_the_readme_shows_it():
+    from quadlib.params import CONTROLLERS
+    from tests.paths import README, RESULTS
+
+    committed = json.loads((RESULTS / "optimizers" / "results.json").read_text())
+    again = study.results(RESULTS, CONTROLLERS, tuple(committed["seeds"]))
+    assert json.loads(json.dumps(again)) == committed
+    assert (RESULTS / "optimizers" / "results.md").read_text() == study.tables(again)
+    readme = README.read_text()
+    missing = [ln for ln in study.tables(again).splitlines() if ln.startswith("|") and ln not in readme]
+    assert not missing, missing[0]
+    for law in CONTROLLERS:   # every optimizer's 50-mission campaign, for every seed
+        assert set(committed["laws"][law]["methods"]) == set(optimizers.OPTIMIZERS)
