@@ -104,7 +104,9 @@ def references(mission, watched, tmp_path_factory):
 @pytest.mark.parametrize("name", NAMES)
 def test_killed_two_worker_campaign_resumes_to_the_one_worker_result(name, mission, references, tmp_path):
     out = tmp_path / name
-    proc = tune(mission, out, "--optimizer", name, *BUDGET, "--workers", "2", wait=False)
+    # optuna-tpe with a storage too: the study of a killed campaign ends with each candidate once
+    store = ("--storage", f"sqlite:///{tmp_path / 'study.db'}") if name == "optuna-tpe" else ()
+    proc = tune(mission, out, "--optimizer", name, *BUDGET, "--workers", "2", *store, wait=False)
     log = wait_for_trials(out, 4)
     kids = children(proc.pid, "fc") + children(proc.pid, "sitl")
     proc.send_signal(signal.SIGKILL)
@@ -115,8 +117,14 @@ def test_killed_two_worker_campaign_resumes_to_the_one_worker_result(name, missi
     lines = log.read_text().splitlines(keepends=True)
     assert len(lines) >= 4
     log.write_text("".join(lines[:4]) + lines[3][: len(lines[3]) // 2])   # a fifth cut off mid-write
-    stdout, _ = tune(mission, out, "--optimizer", name, *BUDGET, "--workers", "2", "--resume")
+    stdout, _ = tune(mission, out, "--optimizer", name, *BUDGET, "--workers", "2", *store, "--resume")
     assert "(8 missions flown now)" in stdout
+    if store:
+        import optuna
+
+        study = optuna.load_study(study_name=out.name, storage=store[1])
+        assert sorted((t.user_attrs["batch"], t.user_attrs["candidate"]) for t in study.trials) == \
+            sorted(trials(out))
     assert trials(out) == trials(references[name])
     assert result(out) == result(references[name])
     r = result(out)
