@@ -20,6 +20,7 @@ from pathlib import Path
 from gcs import campaign, missionfile, optimizers
 from gcs.objective import Objective
 from gcs.protocols import MISSION, PAPER_PSO, campaign_dir as study_dir, joint_params, say
+from gcs.protocols import fmt as _g
 
 METHODS = optimizers.OPTIMIZERS
 WITHIN = 0.01
@@ -105,10 +106,6 @@ def results(out: Path, controllers, seeds, budgets=None, pso: dict = PAPER_PSO, 
                 "library": by[seeds[0]].get("optimizer", {}).get("library", "gcs.pso (eq 43-44)")}
         res["laws"][c] = law
     return res
-
-
-def _g(v: float) -> str:
-    return f"{v:.4f}" if abs(v) >= 1e-3 or v == 0 else f"{v:.2e}"
 
 
 def tables(res: dict) -> str:

@@ -230,6 +230,12 @@ class OptunaOptimizer:
             self.record.add(self.batch, j, self.trials[j].params, fitness, flown)
 
 
+def _first_line(exc: Exception) -> str:
+    """The first line of a storage error (SQLAlchemy's carry the SQL and a link after it)."""
+    text = str(getattr(exc, "orig", None) or exc)
+    return text.splitlines()[0] if text else type(exc).__name__
+
+
 class StudyRecord:
     """The campaign as an Optuna study in ``storage``, one COMPLETE trial per finished
     candidate. ``campaign_id``: (study name, digest of the campaign's settings); a study of
@@ -259,7 +265,7 @@ class StudyRecord:
         except ConfigError:
             raise
         except Exception as exc:   # the storage's own error (not a database, a directory): its first line
-            first = str(getattr(exc, "orig", None) or exc).splitlines()[0] if str(exc) else type(exc).__name__
+            first = _first_line(exc)
             raise ConfigError(f"--storage {storage}: {first}") from None
         self.lock = threading.Lock()
         self.failed = False
@@ -274,7 +280,7 @@ class StudyRecord:
                     user_attrs={"batch": batch, "candidate": j, **{f"flown {k}": float(v) for k, v in flown.items()}}))
             except Exception as exc:
                 self.failed = True
-                first = str(getattr(exc, "orig", None) or exc).splitlines()[0] if str(exc) else type(exc).__name__
+                first = _first_line(exc)
                 print(f"gcs: warning: --storage {self.storage}: cannot record trials any more ({first}); the "
                       "campaign goes on, its trial log holds every one", file=sys.stderr, flush=True)
                 return

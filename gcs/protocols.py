@@ -19,6 +19,11 @@ def campaign_dir(out: Path, controller: str, seed: int, protocol: str = "a") -> 
     return out / ("campaigns" if protocol == "a" else f"campaigns-{protocol}") / f"{controller}-seed{seed}"
 
 
+def fmt(v: float) -> str:
+    """A number in the Results' tables: 4 decimals, or 3 significant digits below 1e-3."""
+    return f"{v:.4f}" if abs(v) >= 1e-3 or v == 0 else f"{v:.2e}"
+
+
 def joint_params(controller: str) -> tuple:
     """Protocol (b)'s and (c)'s tuned parameters: the law's own gains, its outer loop and its command filter."""
     return (LAW_GLOBS[controller], *OUTER_PARAMS)

@@ -18,6 +18,7 @@ from gcs import campaign, missionfile
 from gcs import fly as flying
 from gcs.objective import Objective
 from gcs.protocols import MISSION, PAPER_PSO, campaign_dir, joint_params, say
+from gcs.protocols import fmt as _g
 from gcs.pso import PSOConfig
 from quadlib import flightlog
 from quadlib.config import load_yaml_mapping
@@ -403,10 +404,6 @@ def study_tables(st: dict) -> str:
                        + (", ".join(f"{k} ({v['lower']}/{v['upper']})" for k, v in hits.items()) or "none") + " |")
     parts.append("### Parameters on their search bounds\n\n" + "\n".join(bnd))
     return "\n\n".join(parts) + "\n"
-
-
-def _g(v: float) -> str:
-    return f"{v:.4f}" if abs(v) >= 1e-3 or v == 0 else f"{v:.2e}"
 
 
 def tables(r: dict, seeds=SEEDS) -> str:

@@ -82,6 +82,15 @@ def wait_for_trials(out: Path, n: int, seconds: float = 120) -> Path:
     return log
 
 
+def free_port() -> int:
+    """A loopback TCP port free a moment ago (for a third-party server the test starts)."""
+    import socket
+
+    with socket.socket() as s:
+        s.bind(("127.0.0.1", 0))
+        return s.getsockname()[1]
+
+
 def alive(pid: int) -> bool:
     try:
         state = Path(f"/proc/{pid}/stat").read_text().rsplit(")", 1)[1].split()[0]

@@ -8,7 +8,6 @@ from __future__ import annotations
 import filecmp
 import shutil
 import signal
-import socket
 import subprocess
 import sys
 import time
@@ -18,15 +17,10 @@ import distributed
 import pytest
 
 from tests.gcs.campaigns import children, records, result, robust_args, trials, tune, wait_for_trials
+from tests.gcs.campaigns import free_port as _free_port
 from tests.paths import FIGURE8, ROOT
 
 CONNECT_PROMISE_S = 10.0      # README: "a scheduler that cannot be reached within 10 s gets ..."
-
-
-def _free_port() -> int:
-    with socket.socket() as s:
-        s.bind(("127.0.0.1", 0))
-        return s.getsockname()[1]
 
 
 class Cluster:

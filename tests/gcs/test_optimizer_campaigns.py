@@ -6,7 +6,6 @@ from __future__ import annotations
 
 import json
 import signal
-import socket
 import subprocess
 import sys
 import time
@@ -15,15 +14,10 @@ import urllib.request
 import pytest
 
 from tests.gcs.campaigns import alive, children, result, trials, tune, wait_for_trials
+from tests.gcs.campaigns import free_port as _free_port
 
 BUDGET = ("--particles", "3", "--iterations", "4")   # 12 missions: TPE's 10 random start-up ones and 2 of its own
 NAMES = ("cmaes", "optuna-tpe", "optuna-cmaes")
-
-
-def _free_port() -> int:
-    with socket.socket() as s:
-        s.bind(("127.0.0.1", 0))
-        return s.getsockname()[1]
 
 
 def _get(url: str):
