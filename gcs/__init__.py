@@ -1,1 +1,1 @@
-"""The ground-station script: missions, flights and PSO campaigns over MAVLink only."""
+"""The ground-station script: missions, flights and tuning campaigns (PSO, CMA-ES, Optuna) over MAVLink only."""
