@@ -225,13 +225,14 @@ def cmd_fly(args) -> int:
             summary, data = fly.fly(link, mission, controller, gains)
         finally:
             link.close()
+        fly.write_outputs(out, summary, data)
     else:
         def started(instance: int) -> None:
             print(f"flying {mission.source} with {controller} on instance {instance}", flush=True)
+            fly.prefetch_plots()   # matplotlib's import on the CPU the flight leaves free
         summary, data = fly.fly_on_new_pair(mission, controller, gains, out / "fc-logs", args.speedup,
                                             signing_key_file=args.signing_key, first_instance=args.instance,
-                                            on_start=started)
-    fly.write_outputs(out, summary, data)
+                                            on_start=started, after=lambda s, d: fly.write_outputs(out, s, d))
     print(f"{controller}: {summary['outcome'].lower().replace('_', ' ')}, {summary['flight_time_s']:.2f} s "
           f"of flight in {summary['wall_time_s']:.2f} s of wall time")
     print(fly.table(summary))

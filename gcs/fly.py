@@ -7,7 +7,7 @@ import os
 import time
 from pathlib import Path
 
-from gcs.link import Link, LinkError
+from gcs.link import Link, LinkError, listen
 from gcs.missionfile import Mission
 from gcs.processes import FIRST_FLY_INSTANCE, Pair, claim_instance
 from quadlib import flightlog, signing
@@ -68,25 +68,35 @@ def fly(link: Link, mission: Mission, controller: str, gains: dict | None = None
 
 def fly_on_new_pair(mission: Mission, controller: str, gains: dict | None, log_dir: Path, speedup: float = 0.0,
                     sim_args: tuple = (), signing_key_file: str | None = None,
-                    first_instance: int = FIRST_FLY_INSTANCE, on_start=None):
+                    first_instance: int = FIRST_FLY_INSTANCE, on_start=None, after=None):
     """Start a pair on the first free instance from ``first_instance`` up, claimed as
     gcs.processes.claim_instance claims one (``sim_args`` for the simulator, e.g. a --vehicle;
     ``signing_key_file``: the FC requires MAVLink 2 signing with that key and the link signs),
     fly ``mission`` once, stop the pair; returns fly()'s (summary, log array). ``on_start``
-    is called with the instance once the pair is up."""
+    is called with the instance once the pair is up, ``after`` with (summary, log array) once
+    the flight is over, while the pair shuts down."""
     key = signing.read_key(signing_key_file) if signing_key_file else None
     fc_args = ("--signing-key", str(signing_key_file)) if signing_key_file else ()
     instance, claim = claim_instance(first_instance)
     try:
-        with Pair(instance, controller, mission.start_ned, speedup, log_dir, sim_args=sim_args,
-                  fc_args=fc_args) as pair:
+        pair = Pair(instance, controller, mission.start_ned, speedup, log_dir, sim_args=sim_args, fc_args=fc_args)
+        conn = listen(pair.url)   # bound before the FC starts: its first HEARTBEAT is heard
+        try:
+            pair.start()
             if on_start is not None:
                 on_start(instance)
-            link = Link(pair.url, timeout_s=20, signing_key=key)
+            link = Link(pair.url, timeout_s=20, signing_key=key, conn=conn)
             try:
-                return fly(link, mission, controller, gains)
+                result = fly(link, mission, controller, gains)
             finally:
                 link.close()
+            pair.terminate()
+            if after is not None:   # while the two processes exit
+                after(*result)
+            return result
+        finally:
+            conn.close()
+            pair.stop()
     finally:
         os.close(claim)
 
@@ -96,10 +106,20 @@ def write_outputs(out: Path, summary: dict, data, meta: dict | None = None) -> N
     out.mkdir(parents=True, exist_ok=True)
     if meta is None:
         meta = flightlog.read(summary["fc_log"])[1]
-    flightlog.write(out / "flight.csv", data, meta)
-    write_summary(out, summary, log=str((out / "flight.csv").resolve()))
     from gcs import plots
-    plots.flight_figures({summary["controller"]: data}, out)
+    # the CSV (0.2 s of text) and the three figures at once, each in a process of its own
+    plots.flight_figures({summary["controller"]: data}, out, parallel=True,
+                         also=[(flightlog.write, (out / "flight.csv", data, meta))])
+    write_summary(out, summary, log=str((out / "flight.csv").resolve()))
+
+
+def prefetch_plots() -> None:
+    """Import gcs.plots (matplotlib, about half a second) in a thread now, so that
+    write_outputs finds it loaded: called when a flight starts, whose two processes share
+    one CPU and leave the other to this."""
+    import threading
+
+    threading.Thread(target=__import__, args=("gcs.plots",), daemon=True, name="prefetch-plots").start()
 
 
 def write_summary(out: Path, summary: dict, **extra) -> None:

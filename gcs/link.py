@@ -36,12 +36,13 @@ class FlightReport:
 
 
 class Link:
-    def __init__(self, url: str, timeout_s: float = 10.0, system_id: int = 255, signing_key: bytes | None = None):
+    def __init__(self, url: str, timeout_s: float = 10.0, system_id: int = 255, signing_key: bytes | None = None,
+                 conn=None):
         """Connect and wait for the flight controller's HEARTBEAT; with ``signing_key``
-        (quadlib.signing.read_key) everything sent is signed with it."""
+        (quadlib.signing.read_key) everything sent is signed with it. ``conn``: the socket
+        already opened by listen(url, system_id) before the flight controller started."""
         self.url = url
-        self.conn = mavutil.mavlink_connection(url, source_system=system_id, source_component=190,
-                                               dialect="common", autoreconnect=False)
+        self.conn = conn if conn is not None else listen(url, system_id)
         self.me = (system_id, 190)
         self.texts: list[str] = []
         self._chunks: dict = {}
@@ -266,6 +267,14 @@ class Link:
             if rep.log_path and "FLIGHT_N" in rep.values:
                 return rep
         raise LinkError(f"the flight did not end within {timeout_s:g} s of wall time")
+
+
+def listen(url: str, system_id: int = 255):
+    """The pymavlink connection a Link on ``url`` uses, opened now: on udpin the socket is
+    bound at once, so a flight controller started after this call is heard from its first
+    HEARTBEAT (sent as it starts) instead of its second, a second later."""
+    return mavutil.mavlink_connection(url, source_system=system_id, source_component=190, dialect="common",
+                                      autoreconnect=False)
 
 
 _link_ids = itertools.count(os.getpid())

@@ -77,10 +77,52 @@ def cumulative_indices(flights: dict, out: Path) -> Path:
     return _save(fig, out)
 
 
-def flight_figures(flights: dict, out_dir: Path) -> list[Path]:
+def flight_figures(flights: dict, out_dir: Path, parallel: bool = False, also=()) -> list[Path]:
+    """path3d.png, errors.png, indices.png; ``parallel``: each drawn in a process of its own
+    at once (forked, where the system forks), the same files as drawn one after the other,
+    with the ``also`` jobs ((f, args), each writing a file) among them."""
     out_dir.mkdir(parents=True, exist_ok=True)
-    return [path_3d(flights, out_dir / "path3d.png"), errors(flights, out_dir / "errors.png"),
-            cumulative_indices(flights, out_dir / "indices.png")]
+    figures = ((path_3d, out_dir / "path3d.png"), (errors, out_dir / "errors.png"),
+               (cumulative_indices, out_dir / "indices.png"))
+    jobs = [*also, *((f, (flights, p)) for f, p in figures)]
+    if parallel:
+        render_forked(jobs)
+    else:
+        for f, a in jobs:
+            f(*a)
+    return [p for _, p in figures]
+
+
+def render_forked(jobs: list) -> list:
+    """Each f(*args) of ``jobs``, all but the last in forked children at once (each f writes
+    a file of its own; what a child's f returns is lost: None in the list for it); a child
+    that fails runs again here, so an error is raised as running them in order would raise
+    it. Without fork: in order, with what each returns."""
+    import os
+
+    if not hasattr(os, "fork") or len(jobs) < 2:
+        return [f(*a) for f, a in jobs]
+    import warnings
+
+    children = []
+    for f, a in jobs[:-1]:
+        with warnings.catch_warnings():   # Python 3.12 warns of fork beside threads: these only draw and exit
+            warnings.simplefilter("ignore", DeprecationWarning)
+            pid = os.fork()
+        if pid == 0:   # the child: draw, and leave without running the parent's exit handlers
+            code = 1
+            try:
+                f(*a)
+                code = 0
+            finally:
+                os._exit(code)
+        children.append(pid)
+    last = jobs[-1][0](*jobs[-1][1])
+    out = []
+    for pid, (f, a) in zip(children, jobs[:-1]):
+        _, status = os.waitpid(pid, 0)
+        out.append(f(*a) if os.waitstatus_to_exitcode(status) != 0 else None)
+    return out + [last]
 
 
 def convergence(best_per_iteration: dict, out: Path) -> Path:

@@ -153,6 +153,7 @@ class Pair:
     echo: object = None                 # a text stream: each child's stderr lines copied there as they come
     procs: list = field(default_factory=list)
     stderr: list = field(default_factory=list)
+    _asked: list = field(default_factory=list, init=False, repr=False)   # already sent SIGTERM
 
     @property
     def url(self) -> str:
@@ -192,10 +193,15 @@ class Pair:
     def alive(self) -> bool:
         return bool(self.procs) and all(p.poll() is None for p in self.procs)
 
-    def stop(self) -> None:
+    def terminate(self) -> None:
+        """Ask both to stop (SIGTERM) without waiting; stop() then waits."""
         for p in self.procs:
-            if p.poll() is None:
+            if p.poll() is None and p not in self._asked:
                 p.send_signal(signal.SIGTERM)
+                self._asked.append(p)
+
+    def stop(self) -> None:
+        self.terminate()
         for p in self.procs:
             try:
                 p.wait(timeout=5)
@@ -206,6 +212,7 @@ class Pair:
             t.drain(1.0)
         self.procs.clear()
         self.stderr.clear()
+        self._asked.clear()
 
     def __enter__(self) -> "Pair":
         return self.start()

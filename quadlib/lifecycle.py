@@ -2,6 +2,7 @@
 from __future__ import annotations
 
 import os
+import sys
 import signal
 import threading
 import time
@@ -28,9 +29,27 @@ def exit_with_parent(stop, period_s: float = 0.5) -> None:
     threading.Thread(target=watch, daemon=True, name="exit-with-parent").start()
 
 
-def pin_to_cpu(cpu: int) -> None:
-    """Run this process on CPU ``cpu`` only; ValueError naming the CPUs allowed otherwise."""
+def check_cpu(cpu: int) -> None:
+    """ValueError naming the CPUs allowed unless this process may run on CPU ``cpu``."""
     allowed = sorted(os.sched_getaffinity(0))
     if cpu not in allowed:
         raise ValueError(f"--cpu {cpu} is not one of this machine's CPUs ({', '.join(map(str, allowed))})")
+
+
+def pin_to_cpu(cpu: int) -> None:
+    """Run this process on CPU ``cpu`` only; ValueError naming the CPUs allowed otherwise.
+    The processes pin themselves once started up (imports, numba's cache), just before they
+    bind: the two of a pair then start on all CPUs at once and only fly on one."""
+    check_cpu(cpu)
     os.sched_setaffinity(0, {cpu})
+
+
+def exit_now(code: int) -> None:
+    """Leave with ``code`` once stdout and stderr are flushed, skipping the interpreter's
+    teardown (numba's and llvmlite's finalizers: about half a second of CPU, wanted by the
+    ground station drawing its figures as a pair stops). For the simulator's and the flight
+    controller's ``main`` only: nothing of theirs is left to write then, every flight log was
+    written and closed when its flight ended."""
+    sys.stdout.flush()
+    sys.stderr.flush()
+    os._exit(code)

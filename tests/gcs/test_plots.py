@@ -87,3 +87,33 @@ def test_the_pngs_are_pictures_of_the_stated_size_with_something_drawn(log, tmp_
         assert len(colours) > 50          # lines, text and anti-aliasing, not a blank canvas
         ink = np.mean(img[..., :3].min(axis=2) < 0.9)
         assert 0.01 < ink < 0.6          # some of the picture is drawn, most is background
+
+
+def test_figures_drawn_at_once_in_forked_processes_are_the_files_drawn_in_order(log, tmp_path):
+    """gcs fly draws its three figures (and writes its CSV) in forked children at once: the
+    files are byte for byte those drawn one after the other."""
+    from quadlib import flightlog
+
+    flights = {"smc": log, "pid": log + 0.01}
+    seq, par = tmp_path / "seq", tmp_path / "par"
+    a = plots.flight_figures(flights, seq, also=[(flightlog.write, (seq / "flight.csv", log, {"k": 1}))])
+    b = plots.flight_figures(flights, par, parallel=True, also=[(flightlog.write, (par / "flight.csv", log, {"k": 1}))])
+    assert [p.name for p in a] == [p.name for p in b] == ["path3d.png", "errors.png", "indices.png"]
+    for name in ("path3d.png", "errors.png", "indices.png", "flight.csv"):
+        assert (seq / name).read_bytes() == (par / name).read_bytes(), name
+
+
+def test_a_job_that_fails_in_a_forked_child_raises_here_as_in_order(tmp_path):
+    calls = []
+
+    def bad(path):
+        calls.append(path)
+        raise ValueError(f"cannot draw {path.name}")
+
+    def good(path):
+        path.write_text("ok")
+
+    with pytest.raises(ValueError, match="cannot draw a.png"):
+        plots.render_forked([(bad, (tmp_path / "a.png",)), (good, (tmp_path / "b.png",))])
+    assert (tmp_path / "b.png").read_text() == "ok"     # the others were drawn
+    assert calls == [tmp_path / "a.png"]                # the child's own call is not seen here: rerun once
