@@ -215,6 +215,7 @@ def cmd_upload(args) -> int:
 def cmd_fly(args) -> int:
     from gcs import fly
 
+    marks = [("start", time.perf_counter())]   # timing.json: where the command's time went
     mission = _mission(args.mission)
     controller, gains = _controller_and_gains(args)
     key = _key(args)
@@ -228,11 +229,19 @@ def cmd_fly(args) -> int:
         fly.write_outputs(out, summary, data)
     else:
         def started(instance: int) -> None:
+            marks.append(("pair_up", time.perf_counter()))
             print(f"flying {mission.source} with {controller} on instance {instance}", flush=True)
             fly.prefetch_plots()   # matplotlib's import on the CPU the flight leaves free
+
+        def flown(summary, data) -> None:
+            marks.append(("flown", time.perf_counter()))
+            fly.write_outputs(out, summary, data)
+            marks.append(("written", time.perf_counter()))
         summary, data = fly.fly_on_new_pair(mission, controller, gains, out / "fc-logs", args.speedup,
                                             signing_key_file=args.signing_key, first_instance=args.instance,
-                                            on_start=started, after=lambda s, d: fly.write_outputs(out, s, d))
+                                            on_start=started, after=flown)
+        marks.append(("stopped", time.perf_counter()))
+        fly.write_timing(out, marks, summary["wall_time_s"])
     print(f"{controller}: {summary['outcome'].lower().replace('_', ' ')}, {summary['flight_time_s']:.2f} s "
           f"of flight in {summary['wall_time_s']:.2f} s of wall time")
     print(fly.table(summary))

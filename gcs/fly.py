@@ -113,6 +113,21 @@ def write_outputs(out: Path, summary: dict, data, meta: dict | None = None) -> N
     write_summary(out, summary, log=str((out / "flight.csv").resolve()))
 
 
+def write_timing(out: Path, marks: list, flight_wall_s: float) -> None:
+    """``out``/timing.json: the seconds of each phase of a `gcs fly` on its own pair, from
+    the command's start ([(name, perf_counter)] marks: start, pair_up, flown, written,
+    stopped) and the flight's own wall time (arming to the end-of-flight report); read by
+    the bench (harness.bench.fly_phases)."""
+    t = dict(marks)
+    phases = {"mission_and_pair_start_s": t["pair_up"] - t["start"],
+              "connect_params_upload_s": t["flown"] - t["pair_up"] - flight_wall_s,
+              "flight_s": flight_wall_s,
+              "summary_csv_figures_s": t["written"] - t["flown"],
+              "pair_exit_s": t["stopped"] - t["written"]}
+    (out / "timing.json").write_text(json.dumps({"phases_s": phases, "command_s": t["stopped"] - t["start"]},
+                                                indent=2) + "\n")
+
+
 def prefetch_plots() -> None:
     """Import gcs.plots (matplotlib, about half a second) in a thread now, so that
     write_outputs finds it loaded: called when a flight starts, whose two processes share

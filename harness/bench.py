@@ -4,9 +4,14 @@
    rates, no sockets, no MAVLink) flying the mission;
 2. the full system (sitl + fc processes, lockstep over UDP, this GCS driving the
    mission), flight wall time and, apart, the start-up cost of the processes;
-3. their ratio; 4. campaign throughput with 1 worker and with one per core;
-5. where a control step's time goes. Every figure is the median of the repetitions with
-min and max. The two flights must give bit-identical logs, or the benchmark fails.
+3. their ratio, and the link's cost per step (full − in-process) against the bare loopback
+   hand-over of two processes on one CPU, the link's floor; 4. campaign throughput with 1
+   worker and with one per core; 5. where a control step's time goes; 6. `gcs fly` end to
+   end, by phase; 7. how the cost grows: µs per control step at control rates 250, 500,
+   1000 Hz and physics rates 1, 2, 4 kHz, wall time for the mission at 1x, 2x, 4x its
+   duration, campaign throughput for 1 .. CPUs workers and on a local Dask cluster
+   (``--figure bench.png`` draws them). Every figure is the median of the repetitions with
+   min and max. The two flights must give bit-identical logs, or the benchmark fails.
 
 It lives in harness/, the one place that may see every process's internals (the step
 breakdown times the simulator's and the FC's own hot paths); it drives the full system
@@ -25,7 +30,7 @@ from pathlib import Path
 import numpy as np
 
 from gcs import fly as flying
-from gcs.link import Link
+from gcs.link import Link, listen
 from gcs.missionfile import Mission
 from gcs.processes import Pair, claim_instance
 from quadlib import flightlog
@@ -127,22 +132,26 @@ def step_breakdown(mission: Mission, controller: str, steps: int = 2000) -> dict
 
 
 def full_system(mission: Mission, controller: str, repeat: int, out: Path, key_file: Path | None = None,
-                pairs: int | None = None):
+                pairs: int | None = None, sim_args: tuple = (), fc_args: tuple = ()):
     """(start-up seconds of ``pairs`` (default ``repeat``) pairs, wall seconds of ``repeat``
     flights on the first one, their logs). Start-up: from launching both processes to a
-    connected link. ``key_file``: the FC requires MAVLink 2 signing with it, the link signs."""
+    connected link. ``key_file``: the FC requires MAVLink 2 signing with it, the link signs;
+    ``sim_args``, ``fc_args``: more options of the two processes (rates)."""
     from quadlib import signing
 
     key = signing.read_key(key_file) if key_file else None
-    fc_args = ("--signing-key", str(key_file)) if key_file else ()
+    fc_args = (*fc_args, *(("--signing-key", str(key_file)) if key_file else ()))
     instance, claim = claim_instance(300)
     startups, walls, logs = [], [], []
     try:
         for k in range(repeat if pairs is None else pairs):
             t0 = time.perf_counter()
-            pair = Pair(instance, controller, mission.start_ned, 0.0, out / "fc-logs", fc_args=fc_args).start()
+            pair = Pair(instance, controller, mission.start_ned, 0.0, out / "fc-logs", sim_args=sim_args,
+                        fc_args=fc_args)
+            conn = listen(pair.url)   # as gcs fly: bound before the FC starts
             try:
-                link = Link(pair.url, timeout_s=30, signing_key=key)
+                pair.start()
+                link = Link(pair.url, timeout_s=30, signing_key=key, conn=conn)
                 startups.append(time.perf_counter() - t0)
                 for _ in range(repeat if k == 0 else 0):
                     summary, data = flying.fly(link, mission, controller)
@@ -150,6 +159,7 @@ def full_system(mission: Mission, controller: str, repeat: int, out: Path, key_f
                     logs.append(data)
                 link.close()
             finally:
+                conn.close()
                 pair.stop()
     finally:
         os.close(claim)
@@ -262,10 +272,195 @@ def campaign_throughput(mission: Mission, controller: str, workers: int, mission
         pool.close()
 
 
+STATE_BYTES, CONTROLS_BYTES = 259, 44   # a lockstep step's two datagrams (ODOMETRY + EXTENDED_SYS_STATE; HIL_ACTUATOR_CONTROLS)
+
+
+def _echo(cpu: int, ports, rounds: int) -> None:
+    """The simulator's side of the bare hand-over: answer each datagram with a controls-sized one."""
+    import socket
+
+    from quadlib.spin import block_in_recv, recv_blocking
+
+    os.sched_setaffinity(0, {cpu})
+    sock = socket.socket(socket.AF_INET, socket.SOCK_DGRAM)
+    sock.bind(("127.0.0.1", 0))
+    block_in_recv(sock, 2.0)
+    ports.put(sock.getsockname()[1])
+    reply = bytes(CONTROLS_BYTES)
+    for _ in range(rounds):
+        got = recv_blocking(sock)
+        if got is None:
+            return
+        sock.sendto(reply, got[1])
+
+
+def _ping(cpu: int, port: int, rounds: int, batches: int, results) -> None:
+    import socket
+
+    from quadlib.spin import block_in_recv, recv_blocking
+
+    os.sched_setaffinity(0, {cpu})
+    sock = socket.socket(socket.AF_INET, socket.SOCK_DGRAM)
+    sock.bind(("127.0.0.1", 0))
+    block_in_recv(sock, 2.0)
+    state, peer = bytes(STATE_BYTES), ("127.0.0.1", port)
+    per = rounds // (batches + 1)
+    out = []
+    for b in range(batches + 1):   # the first batch warms up
+        t0 = time.perf_counter()
+        for _ in range(per):
+            sock.sendto(state, peer)
+            recv_blocking(sock)
+        if b:
+            out.append(1e6 * (time.perf_counter() - t0) / per)
+    results.put(out)
+
+
+def loopback_handover(rounds: int = 24000, batches: int = 5) -> list[float]:
+    """The link's floor: µs per round trip of a state-sized datagram and a controls-sized
+    answer between two plain Python processes pinned to one CPU, each waiting in recvfrom
+    (SO_RCVTIMEO) as a pair's two processes do: two sendto, two recvfrom and two hand-overs
+    between processes per step, nothing else. One figure per batch."""
+    import multiprocessing
+
+    from gcs.processes import cpu_for
+
+    ctx = multiprocessing.get_context("spawn")
+    cpu = cpu_for(0)
+    cpu = sorted(os.sched_getaffinity(0))[0] if cpu is None else cpu
+    ports, results = ctx.Queue(), ctx.Queue()
+    echo = ctx.Process(target=_echo, args=(cpu, ports, rounds + 10))
+    echo.start()
+    ping = ctx.Process(target=_ping, args=(cpu, ports.get(timeout=60), rounds, batches, results))
+    ping.start()
+    try:
+        return results.get(timeout=600)
+    finally:
+        ping.join(10)
+        echo.terminate()
+        echo.join(10)
+
+
+def fly_phases(mission_path: str, controller: str, repeat: int, out: Path) -> dict:
+    """`python -m gcs fly` end to end, as a user types it (a new interpreter each time, after
+    one run that warms the caches): command seconds from start to exit (summary, CSV and
+    figures written), and the phases the command records in timing.json."""
+    import subprocess
+
+    totals, phases = [], []
+    for k in range(repeat + 1):
+        d = out / f"fly-{k}"
+        t0 = time.perf_counter()
+        r = subprocess.run([sys.executable, "-m", "gcs", "fly", mission_path, "--controller", controller,
+                            "--out", str(d)], stdout=subprocess.DEVNULL, stderr=subprocess.PIPE, text=True)
+        wall = time.perf_counter() - t0
+        if r.returncode != 0:
+            raise BenchError(f"gcs fly failed: {r.stderr.strip().splitlines()[-1] if r.stderr.strip() else r.returncode}")
+        if k:
+            totals.append(wall)
+            t = json.loads((d / "timing.json").read_text())
+            phases.append({"interpreter_and_imports_s": wall - t["command_s"], **t["phases_s"]})
+    return {"command_s": stats(totals), "phases_s": {k: stats([p[k] for p in phases]) for k in phases[0]}}
+
+
+RATES = ((250, 1000), (500, 1000), (1000, 1000), (250, 2000), (250, 4000))   # (control Hz, physics Hz)
+
+
+def rate_scaling(mission: Mission, controller: str, repeat: int, out: Path) -> list[dict]:
+    """Wall µs per control step at each (control, physics) rate of RATES, full system and
+    in-process, each flight bit-identical between the two."""
+    from fc.param_store import ParamStore
+    from harness.closed_loop import fly_mission
+    from quadlib.vehicle import load_vehicle
+
+    v = load_vehicle()
+    rows = []
+    for control_hz, physics_hz in RATES:
+        rates = ("--control-hz", str(control_hz))
+        _, walls, logs = full_system(mission, controller, repeat, out, pairs=1,
+                                     sim_args=(*rates, "--physics-hz", str(physics_hz)), fc_args=rates)
+        ip = []
+        for _ in range(repeat):
+            t0 = time.perf_counter()
+            f = fly_mission(v, v, ParamStore(controller), mission.items, mission.home,
+                            start_position_m=(*mission.start_m, 0.0), control_hz=control_hz, physics_hz=physics_hz)
+            ip.append(time.perf_counter() - t0)
+        ref = np.asarray(f.rows, dtype=float)
+        if any(not np.array_equal(lg, ref) for lg in logs):
+            raise BenchError(f"at {control_hz:g}/{physics_hz:g} Hz the two loops did not fly bit-identical logs")
+        n = len(ref)
+        rows.append({"control_hz": control_hz, "physics_hz": physics_hz, "control_steps": n,
+                     "full_system_step_us": stats([1e6 * w / n for w in walls]),
+                     "in_process_step_us": stats([1e6 * w / n for w in ip])})
+    return rows
+
+
+LENGTHS = (1, 2, 4)   # the figure-8 at 1x, 2x and 4x its duration (path speed divided so)
+
+
+def length_scaling(mission_path: str, controller: str, repeat: int, out: Path) -> list[dict]:
+    """Full-system wall seconds of the mission flown at 1/k of its path speed (k in LENGTHS):
+    k times the path's duration, the take-off and landing as they were."""
+    import yaml
+
+    from gcs import missionfile
+
+    doc = yaml.safe_load(Path(mission_path).read_text())
+    speed = float(doc["path"]["speed_m_s"])
+    rows = []
+    for k in LENGTHS:
+        f = out / f"{Path(mission_path).stem}-x{k}.yaml"
+        f.write_text(yaml.safe_dump({**doc, "path": {**doc["path"], "speed_m_s": speed / k}}))
+        _, walls, logs = full_system(missionfile.load(f), controller, repeat, out, pairs=1)
+        n = len(logs[0])
+        rows.append({"duration_factor": k, "flight_time_s": float(logs[0][-1, 0]), "control_steps": n,
+                     "wall_s": stats(walls), "step_us": stats([1e6 * w / n for w in walls])})
+    return rows
+
+
+def worker_scaling(mission: Mission, controller: str, missions_per_worker: int, repeat: int, out: Path,
+                   flown: dict | None = None) -> dict:
+    """Campaign missions per minute with 1, 2, ... workers up to this machine's CPUs (local
+    pairs; ``flown``: {workers: rates} already measured in this run), and on a local Dask
+    cluster of as many single-threaded worker processes."""
+    cores = len(os.sched_getaffinity(0))
+    flown = dict(flown or {})
+    for w in range(1, cores + 1):
+        if w not in flown:
+            flown[w] = campaign_throughput(mission, controller, w, missions_per_worker * w, out, repeat)
+    return {"cores": cores, "local": [{"workers": w, "missions_per_min": stats(flown[w])} for w in sorted(flown)],
+            "dask": dask_throughput(mission, controller, cores, missions_per_worker * cores, repeat)}
+
+
+def dask_throughput(mission: Mission, controller: str, workers: int, missions: int, repeat: int) -> dict:
+    """Missions per minute through gcs.cluster.DaskPool on a LocalCluster of ``workers``
+    processes (one thread each) once every worker has its pair up (a first batch of one
+    mission per worker starts them)."""
+    try:
+        from distributed import LocalCluster
+    except ImportError:
+        return {"workers": workers, "missions_per_min": None, "why": "Dask not installed: pip install 'quadtune[cluster]'"}
+    from gcs.cluster import DaskPool
+
+    with LocalCluster(n_workers=workers, threads_per_worker=1, processes=True, host="127.0.0.1",
+                      dashboard_address=None) as cluster:
+        pool = DaskPool(cluster.scheduler_address, controller, mission)
+        try:
+            pool.fly([(("warm", k), {}) for k in range(workers)], 300.0, lambda key, summary: None)
+            rates = []
+            for b in range(repeat):
+                t0 = time.perf_counter()
+                pool.fly([((b, k), {}) for k in range(missions)], 300.0, lambda key, summary: None)
+                rates.append(60.0 * missions / (time.perf_counter() - t0))
+        finally:
+            pool.close()
+    return {"workers": workers, "missions_per_min": stats(rates)}
+
+
 def run(mission: Mission, controller: str = "smc", repeat: int = 3, campaign_missions: int = 8,
-        workers: int | None = None, out: Path = Path("runs/bench")) -> dict:
+        workers: int | None = None, out: Path = Path("runs/bench"), scaling: bool = True) -> dict:
     out.mkdir(parents=True, exist_ok=True)
-    workers = workers or os.cpu_count() or 1
+    workers = workers or len(os.sched_getaffinity(0))
     ip = [in_process(mission, controller) for _ in range(repeat)]
     ip_walls = [w for w, _ in ip]
     startups, fs_walls, fs_logs = full_system(mission, controller, repeat, out)
@@ -275,28 +470,106 @@ def run(mission: Mission, controller: str = "smc", repeat: int = 3, campaign_mis
             raise BenchError("the full system and the in-process loop did not fly bit-identical logs")
     flight_s = float(ref[-1, 0])
     idx = flightlog.log_indices(ref)["total"]
+    handover = loopback_handover()
     one = campaign_throughput(mission, controller, 1, campaign_missions, out, repeat)
     many = campaign_throughput(mission, controller, workers, campaign_missions * workers, out, repeat)
     machine = machine_efficiency(mission, controller, workers, repeat)
     runs = [step_breakdown(mission, controller) for _ in range(3)]
     step = {k: min(r[k] for r in runs) for k in runs[0]}   # the least disturbed of three passes
-    fs_step_us = 1e6 * statistics.median(fs_walls) / len(ref)
+    n = len(ref)
+    fs_step_us = 1e6 * statistics.median(fs_walls) / n
+    ip_step_us = 1e6 * statistics.median(ip_walls) / n
     step["socket_and_scheduling_us"] = fs_step_us - sum(step.values())
     step["full_system_step_us"] = fs_step_us
+    overhead = [1e6 * w / n - ip_step_us for w in fs_walls]
     result = {
-        "mission": mission.source, "controller": controller, "flight_time_s": flight_s, "control_steps": len(ref),
+        "mission": mission.source, "controller": controller, "flight_time_s": flight_s, "control_steps": n,
         "indices": idx, "bit_identical": True,
         "in_process": {"wall_s": stats(ip_walls), "rtf": stats([flight_s / w for w in ip_walls])},
         "full_system": {"wall_s": stats(fs_walls), "rtf": stats([flight_s / w for w in fs_walls]),
                         "startup_s": stats(startups)},
         "ratio_full_to_in_process": statistics.median(fs_walls) / statistics.median(ip_walls),
+        "link": {"in_process_step_us": stats([1e6 * w / n for w in ip_walls]),
+                 "full_system_step_us": stats([1e6 * w / n for w in fs_walls]),
+                 "overhead_step_us": stats(overhead), "handover_us": stats(handover),
+                 "overhead_to_handover": statistics.median(overhead) / statistics.median(handover)},
         "campaign": {"workers": workers, "missions_per_min_1": stats(one), "missions_per_min_n": stats(many),
                      "parallel_efficiency": statistics.median(many) / (workers * statistics.median(one)),
                      "machine_efficiency": machine,
                      "paper_campaign_500_min": 500.0 / statistics.median(many)},
         "step_breakdown_us": step,
     }
+    if scaling:
+        result["fly"] = fly_phases(mission.source, controller, repeat, out)
+        result["scaling"] = {"rates": rate_scaling(mission, controller, repeat, out),
+                             "lengths": length_scaling(mission.source, controller, repeat, out),
+                             "workers": worker_scaling(mission, controller, campaign_missions, repeat, out,
+                                                       {1: one, workers: many})}
     return result
+
+
+def figure(r: dict, path: Path) -> Path:
+    """bench.png: how the cost grows — µs per control step against control and physics
+    rate, wall time against mission length, campaign throughput against workers."""
+    import matplotlib
+
+    matplotlib.use("Agg")
+    import matplotlib.pyplot as plt
+
+    sc = r["scaling"]
+    fig, axes = plt.subplots(2, 2, figsize=(10, 7.5))
+    med = lambda rows, k: [row[k]["median"] for row in rows]  # noqa: E731
+    err = lambda rows, k: [[row[k]["median"] - row[k]["min"] for row in rows],  # noqa: E731
+                           [row[k]["max"] - row[k]["median"] for row in rows]]
+    for ax, rows, x, label in ((axes[0, 0], [x for x in sc["rates"] if x["physics_hz"] == 1000], "control_hz",
+                                "control rate (Hz), physics 1 kHz"),
+                               (axes[0, 1], [x for x in sc["rates"] if x["control_hz"] == 250], "physics_hz",
+                                "physics rate (Hz), control 250 Hz")):
+        xs = [row[x] for row in rows]
+        for key, name in (("full_system_step_us", "full system"), ("in_process_step_us", "in-process")):
+            ax.errorbar(xs, med(rows, key), yerr=err(rows, key), marker="o", capsize=3, label=name)
+        ax.set_xscale("log", base=2)
+        ax.set_xticks(xs, [f"{v:g}" for v in xs])
+        ax.set_xlabel(label)
+        ax.set_ylabel("wall µs per control step")
+        ax.set_ylim(bottom=0)
+        ax.legend()
+    ax = axes[1, 0]
+    rows = sc["lengths"]
+    ax.errorbar([row["flight_time_s"] for row in rows], med(rows, "wall_s"), yerr=err(rows, "wall_s"), marker="o",
+                capsize=3, label="full system")
+    for row in rows:
+        ax.annotate(f"{row['duration_factor']}x", (row["flight_time_s"], row["wall_s"]["median"]),
+                    textcoords="offset points", xytext=(4, -12))
+    ax.set_xlabel("simulated flight time (s): the figure-8 at 1x, 2x, 4x its duration")
+    ax.set_ylabel("wall s per flight")
+    ax.set_xlim(left=0)
+    ax.set_ylim(bottom=0)
+    ax.legend()
+    ax = axes[1, 1]
+    w = sc["workers"]
+    xs = [row["workers"] for row in w["local"]]
+    ax.errorbar(xs, med(w["local"], "missions_per_min"), yerr=err(w["local"], "missions_per_min"), marker="o",
+                capsize=3, label="local pairs")
+    one = w["local"][0]["missions_per_min"]["median"]
+    ax.plot(xs, [one * x for x in xs], ls=":", color="grey", label="linear in workers")
+    if w["dask"]["missions_per_min"]:
+        d = w["dask"]
+        ax.errorbar([d["workers"]], [d["missions_per_min"]["median"]],
+                    yerr=[[d["missions_per_min"]["median"] - d["missions_per_min"]["min"]],
+                          [d["missions_per_min"]["max"] - d["missions_per_min"]["median"]]],
+                    marker="s", capsize=3, ls="none", label="local Dask cluster")
+    ax.set_xticks(xs)
+    ax.set_xlabel(f"campaign workers ({w['cores']} CPUs)")
+    ax.set_ylabel("missions per minute")
+    ax.set_ylim(bottom=0)
+    ax.legend()
+    fig.suptitle(f"quadtune bench: {r['mission']}, {r['controller']}; median, min-max bars")
+    fig.tight_layout()
+    path.parent.mkdir(parents=True, exist_ok=True)
+    fig.savefig(path, dpi=110)
+    plt.close(fig)
+    return path
 
 
 def table(r: dict) -> str:
@@ -315,8 +588,35 @@ def table(r: dict) -> str:
         f"{c['machine_efficiency']:.2f}",
         f"{'  500 missions (paper campaign)':<34} {c['paper_campaign_500_min']:.1f} min",
         "per control step (µs): " + ", ".join(f"{k.replace('_us', '')} {v:.1f}" for k, v in r["step_breakdown_us"].items()),
-        f"bit-identical logs: yes; total IAE {r['indices']['iae']:.6f}",
     ]
+    lk = r["link"]
+    lines += [
+        f"{'link overhead per step':<34} {f(lk['overhead_step_us'], '{:.1f}')} µs (full {f(lk['full_system_step_us'], '{:.1f}')}"
+        f" - in-process {lk['in_process_step_us']['median']:.1f})",
+        f"{'  bare loopback hand-over':<34} {f(lk['handover_us'], '{:.1f}')} µs per round trip, one CPU   "
+        f"overhead / hand-over {lk['overhead_to_handover']:.1f} (target <= 2)",
+    ]
+    if "fly" in r:
+        ph = r["fly"]["phases_s"]
+        lines.append(f"{'gcs fly end to end':<34} {f(r['fly']['command_s'])} s (target <= 1.5): "
+                     + ", ".join(f"{k.removesuffix('_s').replace('_', ' ')} {v['median']:.3f}" for k, v in ph.items()))
+    if "scaling" in r:
+        sc = r["scaling"]
+        for row in sc["rates"]:
+            lines.append(f"{'  control ' + format(row['control_hz'], 'g') + ' Hz, physics ' + format(row['physics_hz'], 'g') + ' Hz':<34} "
+                         f"{f(row['full_system_step_us'], '{:.1f}')} µs per step full system, "
+                         f"{row['in_process_step_us']['median']:.1f} in-process ({row['control_steps']} steps)")
+        for row in sc["lengths"]:
+            lines.append(f"{'  figure-8 x' + str(row['duration_factor']):<34} {f(row['wall_s'])} s for "
+                         f"{row['flight_time_s']:.1f} s of flight ({row['step_us']['median']:.1f} µs per step)")
+        w = sc["workers"]
+        for row in w["local"]:
+            lines.append(f"{'  campaign, ' + str(row['workers']) + ' local workers':<34} "
+                         f"{f(row['missions_per_min'], '{:.1f}')} missions/min")
+        d = w["dask"]
+        lines.append(f"{'  campaign, Dask, ' + str(d['workers']) + ' workers':<34} "
+                     + (f"{f(d['missions_per_min'], '{:.1f}')} missions/min" if d["missions_per_min"] else d["why"]))
+    lines.append(f"bit-identical logs: yes; total IAE {r['indices']['iae']:.6f}")
     return "\n".join(lines)
 
 
@@ -340,6 +640,9 @@ def main(argv=None) -> int:
     p.add_argument("--json", help="also write the figures as JSON")
     p.add_argument("--out", default="runs/bench")
     p.add_argument("--signing", action="store_true", help="only what MAVLink 2 signing costs (signing_cost)")
+    p.add_argument("--no-scaling", action="store_true",
+                   help="leave out gcs fly end to end and how the cost grows (rates, length, workers, Dask)")
+    p.add_argument("--figure", help="also draw the scaling curves to this PNG (bench.png)")
     args = p.parse_args(argv)
     if args.repeat < 1 or args.campaign_missions < 1 or (args.workers is not None and args.workers < 1):
         p.error("--repeat, --campaign-missions and --workers must be positive")
@@ -351,7 +654,8 @@ def main(argv=None) -> int:
             if args.json:
                 write_json(r, Path(args.json))
             return 0
-        r = run(mission, args.controller, args.repeat, args.campaign_missions, args.workers, Path(args.out))
+        r = run(mission, args.controller, args.repeat, args.campaign_missions, args.workers, Path(args.out),
+                scaling=not args.no_scaling)
     except ConfigError as exc:
         print(f"bench: {exc}", file=sys.stderr)
         return 2
@@ -361,6 +665,8 @@ def main(argv=None) -> int:
     print(table(r))
     if args.json:
         write_json(r, Path(args.json))
+    if args.figure and "scaling" in r:
+        figure(r, Path(args.figure))
     return 0
 
 
