@@ -301,6 +301,15 @@ def cmd_tune(args) -> int:
     return EXIT_OK
 
 
+def cmd_bench(args) -> int:
+    """``python -m harness.bench`` with the same arguments (the bench lives in harness/, the
+    one package that may see every process's internals; gcs starts it as a process)."""
+    import subprocess
+
+    rest = args.bench_args[1:] if args.bench_args[:1] == ["--"] else args.bench_args
+    return subprocess.call([sys.executable, "-m", "harness.bench", *rest])
+
+
 def cmd_report(args) -> int:
     from gcs import report
 
@@ -474,6 +483,11 @@ def parser() -> argparse.ArgumentParser:
     s.add_argument("--out", default="runs/report", metavar="DIR", help="where report.md and the figures go")
     s.set_defaults(func=cmd_report)
 
+    s = command("bench", "what the system costs, against its own floor (README Speed): python -m harness.bench")
+    s.add_argument("bench_args", nargs=argparse.REMAINDER, metavar="...",
+                   help="harness.bench's own options (python -m harness.bench --help lists them)")
+    s.set_defaults(func=cmd_bench)
+
     s = command("reproduce", "the paper's comparison end to end, or --check the committed rows")
     s.add_argument("--out", default="runs/reproduce", metavar="DIR", help="where everything goes")
     s.add_argument("--controllers", default=",".join(CONTROLLERS), help="comma-separated")
@@ -494,6 +508,9 @@ def parser() -> argparse.ArgumentParser:
 def main(argv=None) -> int:
     """Run one subcommand; every failure is one line on stderr and the exit status of the
     module docstring (argparse's own usage errors exit 2 too)."""
+    argv = sys.argv[1:] if argv is None else list(argv)
+    if argv[:1] == ["bench"] and argv[1:2] not in (["-h"], ["--help"]):
+        argv = ["bench", "--", *argv[1:]]   # every option after it is the bench's own
     args = parser().parse_args(argv)
     try:
         return args.func(args)
