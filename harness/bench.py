@@ -132,11 +132,14 @@ def step_breakdown(mission: Mission, controller: str, steps: int = 2000) -> dict
 
 
 def full_system(mission: Mission, controller: str, repeat: int, out: Path, key_file: Path | None = None,
-                pairs: int | None = None, sim_args: tuple = (), fc_args: tuple = ()):
+                pairs: int | None = None, sim_args: tuple = (), fc_args: tuple = (), cpu: int | None = -1,
+                cpu_time: list | None = None):
     """(start-up seconds of ``pairs`` (default ``repeat``) pairs, wall seconds of ``repeat``
     flights on the first one, their logs). Start-up: from launching both processes to a
     connected link. ``key_file``: the FC requires MAVLink 2 signing with it, the link signs;
-    ``sim_args``, ``fc_args``: more options of the two processes (rates)."""
+    ``sim_args``, ``fc_args``: more options of the two processes (rates); ``cpu``: as Pair's
+    (-1: pinned to one CPU as gcs pins them; None: unpinned, each spinning on its socket);
+    ``cpu_time``: gets, per flight, {process: (user, system) CPU seconds} of each process."""
     from quadlib import signing
 
     key = signing.read_key(key_file) if key_file else None
@@ -147,14 +150,18 @@ def full_system(mission: Mission, controller: str, repeat: int, out: Path, key_f
         for k in range(repeat if pairs is None else pairs):
             t0 = time.perf_counter()
             pair = Pair(instance, controller, mission.start_ned, 0.0, out / "fc-logs", sim_args=sim_args,
-                        fc_args=fc_args)
+                        fc_args=fc_args, cpu=cpu)
             conn = listen(pair.url)   # as gcs fly: bound before the FC starts
             try:
                 pair.start()
                 link = Link(pair.url, timeout_s=30, signing_key=key, conn=conn)
                 startups.append(time.perf_counter() - t0)
                 for _ in range(repeat if k == 0 else 0):
+                    before = [process_cpu_s(proc.pid) for proc in pair.procs]
                     summary, data = flying.fly(link, mission, controller)
+                    if cpu_time is not None:
+                        cpu_time.append({proc.args[2]: tuple(b - a for a, b in zip(was, process_cpu_s(proc.pid)))
+                                         for proc, was in zip(pair.procs, before)})
                     walls.append(summary["wall_time_s"])
                     logs.append(data)
                 link.close()
@@ -164,6 +171,16 @@ def full_system(mission: Mission, controller: str, repeat: int, out: Path, key_f
     finally:
         os.close(claim)
     return startups, walls, logs
+
+
+def process_cpu_s(pid: int) -> tuple[float, float]:
+    """(user, system) CPU seconds process ``pid`` has used (Linux /proc; (0, 0) elsewhere)."""
+    try:
+        fields = Path(f"/proc/{pid}/stat").read_text().rsplit(")", 1)[1].split()
+    except OSError:
+        return 0.0, 0.0
+    tick = os.sysconf("SC_CLK_TCK")
+    return int(fields[11]) / tick, int(fields[12]) / tick
 
 
 def signing_cost(mission: Mission, controller: str, repeat: int, out: Path, rounds: int = 3) -> dict:
@@ -463,7 +480,8 @@ def run(mission: Mission, controller: str = "smc", repeat: int = 3, campaign_mis
     workers = workers or len(os.sched_getaffinity(0))
     ip = [in_process(mission, controller) for _ in range(repeat)]
     ip_walls = [w for w, _ in ip]
-    startups, fs_walls, fs_logs = full_system(mission, controller, repeat, out)
+    cpu_time = []
+    startups, fs_walls, fs_logs = full_system(mission, controller, repeat, out, cpu_time=cpu_time)
     ref = ip[0][1]
     for log in fs_logs + [d for _, d in ip]:
         if not np.array_equal(log, ref):
@@ -471,6 +489,9 @@ def run(mission: Mission, controller: str = "smc", repeat: int = 3, campaign_mis
     flight_s = float(ref[-1, 0])
     idx = flightlog.log_indices(ref)["total"]
     handover = loopback_handover()
+    _, free_walls, free_logs = full_system(mission, controller, repeat, out, pairs=1, cpu=None)
+    if any(not np.array_equal(lg, ref) for lg in free_logs):
+        raise BenchError("the unpinned pair did not fly the pinned pair's bits")
     one = campaign_throughput(mission, controller, 1, campaign_missions, out, repeat)
     many = campaign_throughput(mission, controller, workers, campaign_missions * workers, out, repeat)
     machine = machine_efficiency(mission, controller, workers, repeat)
@@ -492,7 +513,11 @@ def run(mission: Mission, controller: str = "smc", repeat: int = 3, campaign_mis
         "link": {"in_process_step_us": stats([1e6 * w / n for w in ip_walls]),
                  "full_system_step_us": stats([1e6 * w / n for w in fs_walls]),
                  "overhead_step_us": stats(overhead), "handover_us": stats(handover),
-                 "overhead_to_handover": statistics.median(overhead) / statistics.median(handover)},
+                 "overhead_to_handover": statistics.median(overhead) / statistics.median(handover),
+                 "unpinned_step_us": stats([1e6 * w / n for w in free_walls]),
+                 # where the pair's step goes: each process's own CPU time per step (they share one CPU)
+                 "process_cpu_step_us": {f"{name}_{kind}": stats([1e6 * c[name][i] / n for c in cpu_time])
+                                         for name in ("sitl", "fc") for i, kind in enumerate(("user", "system"))}},
         "campaign": {"workers": workers, "missions_per_min_1": stats(one), "missions_per_min_n": stats(many),
                      "parallel_efficiency": statistics.median(many) / (workers * statistics.median(one)),
                      "machine_efficiency": machine,
@@ -595,6 +620,10 @@ def table(r: dict) -> str:
         f" - in-process {lk['in_process_step_us']['median']:.1f})",
         f"{'  bare loopback hand-over':<34} {f(lk['handover_us'], '{:.1f}')} µs per round trip, one CPU   "
         f"overhead / hand-over {lk['overhead_to_handover']:.1f} (target <= 2)",
+        f"{'  CPU per step, each process':<34} " + ", ".join(f"{k.replace('_', ' ')} {v['median']:.1f}"
+                                                          for k, v in lk["process_cpu_step_us"].items()) + " µs",
+        f"{'  the pair unpinned, spinning':<34} {f(lk['unpinned_step_us'], '{:.1f}')} µs per step "
+        f"(two CPUs for one pair; QUADTUNE_PIN=0)",
     ]
     if "fly" in r:
         ph = r["fly"]["phases_s"]

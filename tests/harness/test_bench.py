@@ -35,10 +35,14 @@ def test_bench_runs_at_a_tiny_size(tmp_path):
 
     # the link against its floor, measured in the same run
     lk = b["link"]
-    assert lk["handover_us"]["n"] == 5 and lk["handover_us"]["min"] > 0
+    assert lk["handover_us"]["n"] == 5 and lk["handover_us"]["min"] > 0 and lk["unpinned_step_us"]["n"] == 1
     assert lk["overhead_step_us"]["median"] == pytest.approx(
         lk["full_system_step_us"]["median"] - lk["in_process_step_us"]["median"])
     assert lk["overhead_to_handover"] == pytest.approx(lk["overhead_step_us"]["median"] / lk["handover_us"]["median"])
+    # the two processes share one CPU: their CPU time per step is about the step (within the clock tick)
+    cpu = lk["process_cpu_step_us"]
+    assert set(cpu) == {"sitl_user", "sitl_system", "fc_user", "fc_system"}
+    assert sum(v["median"] for v in cpu.values()) > 0.3 * lk["full_system_step_us"]["median"]
     # gcs fly end to end: the phases it records plus the interpreter's start add up to the command
     fly = b["fly"]
     assert fly["command_s"]["n"] == 1
