@@ -70,7 +70,11 @@ def main(argv=None) -> int:
               f"machine can command the vehicle", file=sys.stderr, flush=True)
     warm_up()  # before binding: a peer that reaches us never waits on the compiler
     if args.cpu is not None:
-        pin_to_cpu(args.cpu)   # started up on any CPU: only the flying shares one
+        try:
+            pin_to_cpu(args.cpu)   # started up on any CPU: only the flying shares one
+        except (ValueError, OSError) as exc:   # the CPUs allowed changed since check_cpu
+            print(f"fc: {exc}", file=sys.stderr)
+            return 2
     try:
         ap = Autopilot(model, store, opt)
     except InstanceBusy as exc:

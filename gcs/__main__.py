@@ -25,6 +25,7 @@ from datetime import datetime
 from pathlib import Path
 
 from quadlib.config import ConfigError
+from quadlib.lifecycle import wait_through_interrupt
 from quadlib.params import CONTROLLERS
 from gcs.optimizers import OPTIMIZERS
 from quadlib.indices import INDEX_NAMES
@@ -235,7 +236,7 @@ def cmd_fly(args) -> int:
 
         def flown(summary, data) -> None:
             marks.append(("flown", time.perf_counter()))
-            fly.write_outputs(out, summary, data)
+            fly.write_outputs(out, summary, data, parallel=True)
             marks.append(("written", time.perf_counter()))
         summary, data = fly.fly_on_new_pair(mission, controller, gains, out / "fc-logs", args.speedup,
                                             signing_key_file=args.signing_key, first_instance=args.instance,
@@ -307,7 +308,7 @@ def cmd_bench(args) -> int:
     import subprocess
 
     rest = args.bench_args[1:] if args.bench_args[:1] == ["--"] else args.bench_args
-    return subprocess.call([sys.executable, "-m", "harness.bench", *rest])
+    return wait_through_interrupt(subprocess.Popen([sys.executable, "-m", "harness.bench", *rest]))
 
 
 def cmd_report(args) -> int:
@@ -509,7 +510,7 @@ def main(argv=None) -> int:
     """Run one subcommand; every failure is one line on stderr and the exit status of the
     module docstring (argparse's own usage errors exit 2 too)."""
     argv = sys.argv[1:] if argv is None else list(argv)
-    if argv[:1] == ["bench"] and argv[1:2] not in (["-h"], ["--help"]):
+    if argv[:1] == ["bench"] and argv[1:2] not in (["-h"], ["--help"], ["--"]):
         argv = ["bench", "--", *argv[1:]]   # every option after it is the bench's own
     args = parser().parse_args(argv)
     try:

@@ -101,16 +101,19 @@ def fly_on_new_pair(mission: Mission, controller: str, gains: dict | None, log_d
         os.close(claim)
 
 
-def write_outputs(out: Path, summary: dict, data, meta: dict | None = None) -> None:
-    """summary.json, flight.csv and the figures; ``meta`` defaults to the FC log's own."""
+def write_outputs(out: Path, summary: dict, data, meta: dict | None = None, parallel: bool = False) -> None:
+    """summary.json, flight.csv and the figures; ``meta`` defaults to the FC log's own.
+    flight.csv comes after summary.json (a flight.csv marks a flown study flight:
+    gcs.reproduce). ``parallel`` (gcs fly): the CSV (0.2 s of text) and the three figures at
+    once, each in a forked process of its own."""
     out.mkdir(parents=True, exist_ok=True)
     if meta is None:
         meta = flightlog.read(summary["fc_log"])[1]
-    from gcs import plots
-    # the CSV (0.2 s of text) and the three figures at once, each in a process of its own
-    plots.flight_figures({summary["controller"]: data}, out, parallel=True,
-                         also=[(flightlog.write, (out / "flight.csv", data, meta))])
     write_summary(out, summary, log=str((out / "flight.csv").resolve()))
+    _await_prefetch()
+    from gcs import plots
+    plots.flight_figures({summary["controller"]: data}, out, parallel=parallel,
+                         also=[(flightlog.write, (out / "flight.csv", data, meta))])
 
 
 def write_timing(out: Path, marks: list, flight_wall_s: float) -> None:
@@ -128,13 +131,31 @@ def write_timing(out: Path, marks: list, flight_wall_s: float) -> None:
                                                 indent=2) + "\n")
 
 
+_prefetch = None
+
+
 def prefetch_plots() -> None:
     """Import gcs.plots (matplotlib, about half a second) in a thread now, so that
     write_outputs finds it loaded: called when a flight starts, whose two processes share
-    one CPU and leave the other to this."""
+    one CPU and leave the other to this. A failed import is left for write_outputs to raise."""
     import threading
 
-    threading.Thread(target=__import__, args=("gcs.plots",), daemon=True, name="prefetch-plots").start()
+    global _prefetch
+
+    def load():
+        import importlib
+        try:
+            importlib.import_module("gcs.plots")
+        except Exception:  # noqa: BLE001 - write_outputs imports it again and says why
+            pass
+    _prefetch = threading.Thread(target=load, daemon=True, name="prefetch-plots")
+    _prefetch.start()
+
+
+def _await_prefetch() -> None:
+    """No thread of ours is importing when write_outputs forks."""
+    if _prefetch is not None:
+        _prefetch.join()
 
 
 def write_summary(out: Path, summary: dict, **extra) -> None:

@@ -79,8 +79,8 @@ def cumulative_indices(flights: dict, out: Path) -> Path:
 
 def flight_figures(flights: dict, out_dir: Path, parallel: bool = False, also=()) -> list[Path]:
     """path3d.png, errors.png, indices.png; ``parallel``: each drawn in a process of its own
-    at once (forked, where the system forks), the same files as drawn one after the other,
-    with the ``also`` jobs ((f, args), each writing a file) among them."""
+    at once (render_forked), the same files as drawn one after the other, with the ``also``
+    jobs ((f, args), each writing a file) among them."""
     out_dir.mkdir(parents=True, exist_ok=True)
     figures = ((path_3d, out_dir / "path3d.png"), (errors, out_dir / "errors.png"),
                (cumulative_indices, out_dir / "indices.png"))
@@ -93,36 +93,73 @@ def flight_figures(flights: dict, out_dir: Path, parallel: bool = False, also=()
     return [p for _, p in figures]
 
 
-def render_forked(jobs: list) -> list:
-    """Each f(*args) of ``jobs``, all but the last in forked children at once (each f writes
-    a file of its own; what a child's f returns is lost: None in the list for it); a child
-    that fails runs again here, so an error is raised as running them in order would raise
-    it. Without fork: in order, with what each returns."""
+CHILD_TIMEOUT_S = 120.0   # a forked child that has not finished by then is killed and its job run here
+
+
+def render_forked(jobs: list, timeout_s: float = CHILD_TIMEOUT_S) -> int:
+    """Run each f(*args) of ``jobs`` (each writes a file of its own), all but the last in
+    forked children at once, the last here. A child that fails, or is still running after
+    ``timeout_s``, is killed and its job run again here, so an error is raised as running the
+    jobs in order would raise it; on any error or Ctrl-C here every child is killed and
+    reaped. Returns how many jobs ran again here (0 when every child did its own). Where the
+    system cannot fork (or fork fails): all in order. For a process whose other threads take
+    no locks a child needs (``gcs fly``: the pair's stderr readers); not for one with an event
+    loop thread (a Dask client)."""
     import os
+    import signal
+    import time
 
     if not hasattr(os, "fork") or len(jobs) < 2:
-        return [f(*a) for f, a in jobs]
-    import warnings
-
-    children = []
-    for f, a in jobs[:-1]:
-        with warnings.catch_warnings():   # Python 3.12 warns of fork beside threads: these only draw and exit
-            warnings.simplefilter("ignore", DeprecationWarning)
-            pid = os.fork()
-        if pid == 0:   # the child: draw, and leave without running the parent's exit handlers
-            code = 1
+        for f, a in jobs:
+            f(*a)
+        return 0
+    children = []   # (pid, job)
+    try:
+        for f, a in jobs[:-1]:
+            # SIGINT blocked across fork: a Ctrl-C never raises in the child before its try
+            mask = signal.pthread_sigmask(signal.SIG_BLOCK, {signal.SIGINT})
             try:
+                pid = os.fork()
+            except OSError:
+                pid = -1
+            if pid == 0:   # the child: its job, and out without the parent's exit handlers
+                code = 1
+                try:
+                    signal.signal(signal.SIGINT, signal.SIG_DFL)
+                    signal.pthread_sigmask(signal.SIG_SETMASK, mask)
+                    f(*a)
+                    code = 0
+                finally:
+                    os._exit(code)
+            signal.pthread_sigmask(signal.SIG_SETMASK, mask)
+            if pid < 0:
+                break
+            children.append((pid, (f, a)))
+        for f, a in jobs[len(children):]:   # the last, and any a failed fork left here
+            f(*a)
+        reruns = 0
+        end = time.monotonic() + timeout_s
+        while children:
+            pid, (f, a) = children[0]
+            done, status = os.waitpid(pid, os.WNOHANG)
+            if done == 0 and time.monotonic() < end:
+                time.sleep(0.005)
+                continue
+            if done == 0:   # hung: killed, reaped, and done here
+                os.kill(pid, signal.SIGKILL)
+                _, status = os.waitpid(pid, 0)
+            children.pop(0)
+            if done == 0 or os.waitstatus_to_exitcode(status) != 0:
+                reruns += 1
                 f(*a)
-                code = 0
-            finally:
-                os._exit(code)
-        children.append(pid)
-    last = jobs[-1][0](*jobs[-1][1])
-    out = []
-    for pid, (f, a) in zip(children, jobs[:-1]):
-        _, status = os.waitpid(pid, 0)
-        out.append(f(*a) if os.waitstatus_to_exitcode(status) != 0 else None)
-    return out + [last]
+        return reruns
+    finally:
+        for pid, _ in children:   # an error or Ctrl-C here: no child outlives the call
+            try:
+                os.kill(pid, signal.SIGKILL)
+                os.waitpid(pid, 0)
+            except (ProcessLookupError, ChildProcessError):
+                pass
 
 
 def convergence(best_per_iteration: dict, out: Path) -> Path:

@@ -345,17 +345,23 @@ def loopback_handover(rounds: int = 24000, batches: int = 5) -> list[float]:
     ctx = multiprocessing.get_context("spawn")
     cpu = cpu_for(0)
     cpu = sorted(os.sched_getaffinity(0))[0] if cpu is None else cpu
+    import queue
+
     ports, results = ctx.Queue(), ctx.Queue()
     echo = ctx.Process(target=_echo, args=(cpu, ports, rounds + 10))
+    ping = None
     echo.start()
-    ping = ctx.Process(target=_ping, args=(cpu, ports.get(timeout=60), rounds, batches, results))
-    ping.start()
     try:
+        ping = ctx.Process(target=_ping, args=(cpu, ports.get(timeout=60), rounds, batches, results))
+        ping.start()
         return results.get(timeout=600)
+    except queue.Empty:
+        raise BenchError("the loopback hand-over's two processes did not report") from None
     finally:
-        ping.join(10)
-        echo.terminate()
-        echo.join(10)
+        for proc in (ping, echo):
+            if proc is not None:
+                proc.terminate()
+                proc.join(10)
 
 
 def fly_phases(mission_path: str, controller: str, repeat: int, out: Path) -> dict:
@@ -364,20 +370,31 @@ def fly_phases(mission_path: str, controller: str, repeat: int, out: Path) -> di
     figures written), and the phases the command records in timing.json."""
     import subprocess
 
-    totals, phases = [], []
+    from quadlib.lifecycle import wait_through_interrupt
+
+    totals, phases, flights = [], [], []
     for k in range(repeat + 1):
         d = out / f"fly-{k}"
         t0 = time.perf_counter()
-        r = subprocess.run([sys.executable, "-m", "gcs", "fly", mission_path, "--controller", controller,
-                            "--out", str(d)], stdout=subprocess.DEVNULL, stderr=subprocess.PIPE, text=True)
+        err = out / f"fly-{k}.stderr"
+        with open(err, "w") as e:
+            code = wait_through_interrupt(subprocess.Popen(
+                [sys.executable, "-m", "gcs", "fly", mission_path, "--controller", controller, "--out", str(d)],
+                stdout=subprocess.DEVNULL, stderr=e))
         wall = time.perf_counter() - t0
-        if r.returncode != 0:
-            raise BenchError(f"gcs fly failed: {r.stderr.strip().splitlines()[-1] if r.stderr.strip() else r.returncode}")
+        if code == 130:
+            raise KeyboardInterrupt
+        if code != 0:
+            last = err.read_text().strip().splitlines()
+            raise BenchError(f"gcs fly failed: {last[-1] if last else f'exit status {code}'}")
         if k:
             totals.append(wall)
             t = json.loads((d / "timing.json").read_text())
+            summary = json.loads((d / "summary.json").read_text())
             phases.append({"interpreter_and_imports_s": wall - t["command_s"], **t["phases_s"]})
-    return {"command_s": stats(totals), "phases_s": {k: stats([p[k] for p in phases]) for k in phases[0]}}
+            flights.append(summary["wall_time_s"])
+    return {"command_s": stats(totals), "phases_s": {k: stats([p[k] for p in phases]) for k in phases[0]},
+            "summary_wall_time_s": stats(flights)}
 
 
 RATES = ((250, 1000), (500, 1000), (1000, 1000), (250, 2000), (250, 4000))   # (control Hz, physics Hz)
@@ -422,7 +439,9 @@ def length_scaling(mission_path: str, controller: str, repeat: int, out: Path) -
 
     from gcs import missionfile
 
-    doc = yaml.safe_load(Path(mission_path).read_text())
+    doc = yaml.safe_load(Path(mission_path).read_text()) if Path(mission_path).suffix in (".yaml", ".yml") else None
+    if not (isinstance(doc, dict) and isinstance(doc.get("path"), dict) and "speed_m_s" in doc["path"]):
+        return []   # a .plan, .waypoints or a YAML mission without a path speed: nothing to stretch
     speed = float(doc["path"]["speed_m_s"])
     rows = []
     for k in LENGTHS:
@@ -478,6 +497,7 @@ def run(mission: Mission, controller: str = "smc", repeat: int = 3, campaign_mis
         workers: int | None = None, out: Path = Path("runs/bench"), scaling: bool = True) -> dict:
     out.mkdir(parents=True, exist_ok=True)
     workers = workers or len(os.sched_getaffinity(0))
+    in_process(mission, controller)   # numba's cache loads on the first flight of a process: not timed
     ip = [in_process(mission, controller) for _ in range(repeat)]
     ip_walls = [w for w, _ in ip]
     cpu_time = []
@@ -561,8 +581,12 @@ def figure(r: dict, path: Path) -> Path:
         ax.legend()
     ax = axes[1, 0]
     rows = sc["lengths"]
-    ax.errorbar([row["flight_time_s"] for row in rows], med(rows, "wall_s"), yerr=err(rows, "wall_s"), marker="o",
-                capsize=3, label="full system")
+    if rows:
+        ax.errorbar([row["flight_time_s"] for row in rows], med(rows, "wall_s"), yerr=err(rows, "wall_s"),
+                    marker="o", capsize=3, label="full system")
+        ax.legend()
+    else:
+        ax.text(0.5, 0.5, "no path speed to stretch in this mission", ha="center", transform=ax.transAxes)
     for row in rows:
         ax.annotate(f"{row['duration_factor']}x", (row["flight_time_s"], row["wall_s"]["median"]),
                     textcoords="offset points", xytext=(4, -12))
@@ -570,7 +594,6 @@ def figure(r: dict, path: Path) -> Path:
     ax.set_ylabel("wall s per flight")
     ax.set_xlim(left=0)
     ax.set_ylim(bottom=0)
-    ax.legend()
     ax = axes[1, 1]
     w = sc["workers"]
     xs = [row["workers"] for row in w["local"]]
@@ -691,6 +714,9 @@ def main(argv=None) -> int:
     except BenchError as exc:
         print(f"bench: benchmark failed: {exc}", file=sys.stderr)
         return 1
+    except KeyboardInterrupt:
+        print("bench: interrupted (nothing written)", file=sys.stderr)
+        return 130
     print(table(r))
     if args.json:
         write_json(r, Path(args.json))

@@ -44,7 +44,7 @@ def pin_to_cpu(cpu: int) -> None:
     os.sched_setaffinity(0, {cpu})
 
 
-def exit_now(code: int) -> None:
+def exit_now(code: int | None) -> None:
     """Leave with ``code`` once stdout and stderr are flushed, skipping the interpreter's
     teardown (numba's and llvmlite's finalizers: about half a second of CPU, wanted by the
     ground station drawing its figures as a pair stops). For the simulator's and the flight
@@ -52,4 +52,21 @@ def exit_now(code: int) -> None:
     written and closed when its flight ended."""
     sys.stdout.flush()
     sys.stderr.flush()
-    os._exit(code)
+    os._exit(code or 0)
+
+
+def wait_through_interrupt(proc) -> int:
+    """The exit status of child ``proc`` (a subprocess.Popen), waiting on through Ctrl-C:
+    the child got the SIGINT too and stops in its own way (its pairs stopped, its one line
+    said) instead of being killed a quarter of a second later, as subprocess.call would.
+    130 when it was interrupted, 1 when a signal other than SIGINT killed it."""
+    interrupted = False
+    while True:
+        try:
+            code = proc.wait()
+            break
+        except KeyboardInterrupt:
+            interrupted = True
+    if code < 0:
+        return 130 if code == -signal.SIGINT else 1
+    return 130 if interrupted and code != 0 else code

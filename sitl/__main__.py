@@ -71,7 +71,11 @@ def main(argv=None) -> int:
     vehicle = SimVehicle(params, start_position_m=start, start_yaw_rad=yaw, physics_hz=args.physics_hz)
     kernel.warm_up()  # before binding: a peer that reaches us never waits on the compiler
     if args.cpu is not None:
-        pin_to_cpu(args.cpu)   # started up on any CPU: only the flying shares one
+        try:
+            pin_to_cpu(args.cpu)   # started up on any CPU: only the flying shares one
+        except (ValueError, OSError) as exc:   # the CPUs allowed changed since check_cpu
+            print(f"sitl: {exc}", file=sys.stderr)
+            return 2
     sock = socket.socket(socket.AF_INET, socket.SOCK_DGRAM)
     port = sim_port(args.instance)
     try:

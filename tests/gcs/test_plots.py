@@ -101,6 +101,13 @@ def test_figures_drawn_at_once_in_forked_processes_are_the_files_drawn_in_order(
     assert [p.name for p in a] == [p.name for p in b] == ["path3d.png", "errors.png", "indices.png"]
     for name in ("path3d.png", "errors.png", "indices.png", "flight.csv"):
         assert (seq / name).read_bytes() == (par / name).read_bytes(), name
+    # and the children drew them: none of the jobs had to be run again in this process
+    again = tmp_path / "again"
+    again.mkdir()
+    jobs = [(plots.path_3d, (flights, again / "path3d.png")), (plots.errors, (flights, again / "errors.png")),
+            (flightlog.write, (again / "flight.csv", log, {"k": 1}))]
+    assert plots.render_forked(jobs) == 0
+    assert (again / "errors.png").read_bytes() == (seq / "errors.png").read_bytes()
 
 
 def test_a_job_that_fails_in_a_forked_child_raises_here_as_in_order(tmp_path):
@@ -117,3 +124,23 @@ def test_a_job_that_fails_in_a_forked_child_raises_here_as_in_order(tmp_path):
         plots.render_forked([(bad, (tmp_path / "a.png",)), (good, (tmp_path / "b.png",))])
     assert (tmp_path / "b.png").read_text() == "ok"     # the others were drawn
     assert calls == [tmp_path / "a.png"]                # the child's own call is not seen here: rerun once
+
+
+def test_a_forked_child_that_hangs_is_killed_and_its_job_run_here(tmp_path):
+    import os
+    import time
+
+    parent = os.getpid()
+
+    def slow(path):
+        if os.getpid() != parent:
+            time.sleep(60)              # the child hangs
+        path.write_text("here")
+
+    def good(path):
+        path.write_text("ok")
+
+    t0 = time.monotonic()
+    assert plots.render_forked([(slow, (tmp_path / "a",)), (good, (tmp_path / "b",))], timeout_s=0.5) == 1
+    assert time.monotonic() - t0 < 30
+    assert (tmp_path / "a").read_text() == "here" and (tmp_path / "b").read_text() == "ok"

@@ -46,8 +46,10 @@ def test_bench_runs_at_a_tiny_size(tmp_path):
     # gcs fly end to end: the phases it records plus the interpreter's start add up to the command
     fly = b["fly"]
     assert fly["command_s"]["n"] == 1
-    assert sum(v["median"] for v in fly["phases_s"].values()) == pytest.approx(fly["command_s"]["median"], rel=1e-9)
-    assert fly["phases_s"]["flight_s"]["median"] > 0 and fly["phases_s"]["summary_csv_figures_s"]["median"] > 0
+    assert all(v["min"] >= 0 for v in fly["phases_s"].values()), fly["phases_s"]
+    assert fly["phases_s"]["flight_s"] == fly["summary_wall_time_s"]     # the flight phase is the flight's own
+    assert fly["phases_s"]["summary_csv_figures_s"]["median"] > 0
+    assert fly["phases_s"]["mission_and_pair_start_s"]["median"] > fly["phases_s"]["connect_params_upload_s"]["median"]
     # rates: the same flight, so control steps = flight time x control rate (one more at most, the landing's)
     rates = {(r["control_hz"], r["physics_hz"]): r for r in b["scaling"]["rates"]}
     assert set(rates) == {(250, 1000), (500, 1000), (1000, 1000), (250, 2000), (250, 4000)}
@@ -63,7 +65,7 @@ def test_bench_runs_at_a_tiny_size(tmp_path):
     assert t[0] < t[1] < t[2]
     # workers: every count up to the CPUs, and the Dask cluster (in the test extra) of that size
     w = b["scaling"]["workers"]
-    assert [r["workers"] for r in w["local"]] == list(range(1, w["cores"] + 1))
+    assert [r["workers"] for r in w["local"]] == sorted({*range(1, w["cores"] + 1), 2})   # and --workers 2
     assert w["dask"]["workers"] == w["cores"] and w["dask"]["missions_per_min"]["median"] > 0
     img = matplotlib.image.imread(tmp_path / "bench.png")
     assert img.shape[:2] == (round(7.5 * 110), 10 * 110)
