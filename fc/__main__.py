@@ -10,7 +10,7 @@ from pathlib import Path
 from fc.autopilot import Autopilot, InstanceBusy, Options, parse_endpoint, warm_up
 from fc.param_store import ParamStore
 from quadlib.config import ConfigError
-from quadlib.lifecycle import check_cpu, exit_now, on_stop, pin_to_cpu
+from quadlib.lifecycle import exit_now, on_stop, pin_to_cpu
 from quadlib.mission import Home
 from quadlib.params import CONTROLLERS
 from quadlib.signing import read_key
@@ -55,7 +55,7 @@ def main(argv=None) -> int:
         except OSError:
             raise ValueError(f"--listen {args.listen!r} is not an IPv4 address") from None
         if args.cpu is not None:
-            check_cpu(args.cpu)
+            pin_to_cpu(args.cpu)
         store = ParamStore(args.controller, args.gains)
         model = load_vehicle(args.vehicle)
         key = read_key(args.signing_key) if args.signing_key else None
@@ -69,12 +69,6 @@ def main(argv=None) -> int:
         print(f"fc: warning: listening on {args.listen} without --signing-key: any host that reaches this "
               f"machine can command the vehicle", file=sys.stderr, flush=True)
     warm_up()  # before binding: a peer that reaches us never waits on the compiler
-    if args.cpu is not None:
-        try:
-            pin_to_cpu(args.cpu)   # started up on any CPU: only the flying shares one
-        except (ValueError, OSError) as exc:   # the CPUs allowed changed since check_cpu
-            print(f"fc: {exc}", file=sys.stderr)
-            return 2
     try:
         ap = Autopilot(model, store, opt)
     except InstanceBusy as exc:

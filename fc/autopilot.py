@@ -36,7 +36,7 @@ from fc.ftp import FtpServer, log_folder
 from fc.mission_server import MissionServer
 from fc.param_store import ParamServer, ParamStore
 from fc.state_machine import VehicleStateMachine
-from fc.telemetry import SIM_HEALTHY_S, Telemetry, TextChunks
+from fc.telemetry import Telemetry, TextChunks
 from quadlib import flightlog, simlink, wire
 from quadlib import mission as M
 from quadlib.spin import SPIN_S, block_in_recv, recv_blocking, recv_spinning
@@ -253,7 +253,7 @@ class Autopilot:
     def _on_sim(self, data: bytes, addr) -> None:
         found, sample = self.sim_end.read(data)   # the hot path: ODOMETRY + EXTENDED_SYS_STATE
         if found == 1:
-            self._sample(sample)
+            self.vehicle.on_sample(sample, time.monotonic())
         if found != wire.NOT_FAST:
             return
         msgs, _ = simlink.parse_datagram(self.sim_mav, data)
@@ -269,15 +269,8 @@ class Autopilot:
             elif k == "STATUSTEXT":
                 self.text(m.text, m.severity)
         if odo is not None:
-            self._sample(simlink.decode_sample(odo, ext.landed_state if ext else mav.MAV_LANDED_STATE_UNDEFINED))
-
-    def _sample(self, sample) -> None:
-        now = time.monotonic()
-        v = self.vehicle
-        regained = v.flight is None and not v.sim_heard_within(now, SIM_HEALTHY_S)
-        v.on_sample(sample, now)
-        if regained:   # the sensors turn healthy: said now, not at the next 1 Hz SYS_STATUS
-            self._publish(mav.MAVLINK_MSG_ID_SYS_STATUS)
+            sample = simlink.decode_sample(odo, ext.landed_state if ext else mav.MAV_LANDED_STATE_UNDEFINED)
+            self.vehicle.on_sample(sample, time.monotonic())
 
     # -- ground-station link ---------------------------------------------------------
     def _on_gcs(self, data: bytes, addr) -> None:

@@ -27,6 +27,7 @@ from fc.executor import Speeds, goto_plan, hold_plan, land_plan, mission_plan, r
 from fc.flight import Flight, Outcome
 from fc.mission_server import MissionServer
 from fc.param_store import ParamStore
+from fc.telemetry import SIM_HEALTHY_S
 from quadlib import frames, modes
 from quadlib import mission as M
 from quadlib.modes import SUB_LAND, SUB_LOITER, SUB_MISSION, SUB_NAMES, SUB_RTL, SUB_TAKEOFF
@@ -35,6 +36,7 @@ from quadlib.simlink import VehicleSample
 ACCEPTED, DENIED, FAILED = mav.MAV_RESULT_ACCEPTED, mav.MAV_RESULT_DENIED, mav.MAV_RESULT_FAILED
 TEMPORARILY_REJECTED = mav.MAV_RESULT_TEMPORARILY_REJECTED
 HEARTBEAT, EXTENDED_SYS_STATE = mav.MAVLINK_MSG_ID_HEARTBEAT, mav.MAVLINK_MSG_ID_EXTENDED_SYS_STATE
+SYS_STATUS = mav.MAVLINK_MSG_ID_SYS_STATUS
 MISSION_CURRENT = mav.MAVLINK_MSG_ID_MISSION_CURRENT
 RESET_TIMEOUT_S = 2.0   # the simulator's COMMAND_ACK and its t = 0 state must come within this
 OFFBOARD_LOSS_S = 0.5   # offboard setpoints: one within this to enter OFFBOARD (PX4: > 2 Hz), none this long → hold
@@ -132,12 +134,15 @@ class VehicleStateMachine:
         In flight only a state that moves simulated time on shows the simulator alive: one
         that re-sends an old instant (it was reset by someone, or never hears our answers)
         runs into FS_SIM_TIMEOUT like silence does."""
+        regained = self.flight is None and not self.sim_heard_within(now, SIM_HEALTHY_S)
         if self.flight is None or s.time_usec > self.answered_us:
             self.last_sim_s = now
         changed = self.sample is None or self.sample.landed != s.landed
         self.sample = s
         if changed:
             self._publish(EXTENDED_SYS_STATE)
+        if regained:   # the sensors turn healthy: said now, not at the next 1 Hz SYS_STATUS
+            self._publish(SYS_STATUS)
         if self.pending_reset is not None and self.pending_reset.sim_result == ACCEPTED and s.time_usec == 0:
             self._finish_reset(ACCEPTED)
         if self.flight is None:

@@ -28,7 +28,7 @@ import numpy as np
 import yaml
 
 from gcs import fly as flying
-from gcs.link import Link, LinkError, listen
+from gcs.link import LinkError, link_after
 from gcs.missionfile import Mission
 from gcs.processes import FIRST_CAMPAIGN_INSTANCE, Pair, claim_instance, cpu_for
 from gcs.objective import PENALTY, Objective
@@ -211,13 +211,7 @@ class Worker:
         vehicle = ("--vehicle", str(self.vehicle)) if self.vehicle else ()
         self.pair = Pair(instance, self.controller, self.mission.start_ned, 0.0, self.log_dir / f"w{self.index}",
                          sim_args=("--exit-with-parent", *vehicle), fc_args=("--exit-with-parent",), cpu=self.cpu)
-        conn = listen(self.pair.url)   # bound first: the FC's first HEARTBEAT is heard
-        try:
-            self.pair.start()
-            self.link = Link(self.pair.url, timeout_s=20, conn=conn)
-        except BaseException:
-            conn.close()
-            raise
+        self.link = link_after(self.pair.start, self.pair.url, timeout_s=20)
         self.link.set_param("FS_TIME_MAX", CAMPAIGN_FS_TIME_MAX_S)
         self.uploaded = False
 

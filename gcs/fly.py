@@ -7,7 +7,7 @@ import os
 import time
 from pathlib import Path
 
-from gcs.link import Link, LinkError, listen
+from gcs.link import Link, LinkError, link_after
 from gcs.missionfile import Mission
 from gcs.processes import FIRST_FLY_INSTANCE, Pair, claim_instance
 from quadlib import flightlog, signing
@@ -80,12 +80,13 @@ def fly_on_new_pair(mission: Mission, controller: str, gains: dict | None, log_d
     instance, claim = claim_instance(first_instance)
     try:
         pair = Pair(instance, controller, mission.start_ned, speedup, log_dir, sim_args=sim_args, fc_args=fc_args)
-        conn = listen(pair.url)   # bound before the FC starts: its first HEARTBEAT is heard
-        try:
+
+        def start() -> None:
             pair.start()
             if on_start is not None:
                 on_start(instance)
-            link = Link(pair.url, timeout_s=20, signing_key=key, conn=conn)
+        try:
+            link = link_after(start, pair.url, timeout_s=20, signing_key=key)
             try:
                 result = fly(link, mission, controller, gains)
             finally:
@@ -95,7 +96,6 @@ def fly_on_new_pair(mission: Mission, controller: str, gains: dict | None, log_d
                 after(*result)
             return result
         finally:
-            conn.close()
             pair.stop()
     finally:
         os.close(claim)

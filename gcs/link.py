@@ -40,7 +40,7 @@ class Link:
                  conn=None):
         """Connect and wait for the flight controller's HEARTBEAT; with ``signing_key``
         (quadlib.signing.read_key) everything sent is signed with it. ``conn``: the socket
-        already opened by listen(url, system_id) before the flight controller started."""
+        already opened by listen(url, system_id) (link_after)."""
         self.url = url
         self.conn = conn if conn is not None else listen(url, system_id)
         self.me = (system_id, 190)
@@ -270,11 +270,23 @@ class Link:
 
 
 def listen(url: str, system_id: int = 255):
-    """The pymavlink connection a Link on ``url`` uses, opened now: on udpin the socket is
-    bound at once, so a flight controller started after this call is heard from its first
-    HEARTBEAT (sent as it starts) instead of its second, a second later."""
+    """The pymavlink connection a Link on ``url`` uses, opened now (on udpin: bound at once)."""
     return mavutil.mavlink_connection(url, source_system=system_id, source_component=190, dialect="common",
                                       autoreconnect=False)
+
+
+def link_after(start, url: str, **kwargs) -> Link:
+    """``start()`` (which starts the flight controller) with the socket of a Link on ``url``
+    already bound, then that Link (Link's own arguments in ``kwargs``): the FC's first
+    HEARTBEAT, sent as it starts, is heard instead of its second, a second later. The socket
+    is closed if ``start`` or the connection fails."""
+    conn = listen(url, kwargs.get("system_id", 255))
+    try:
+        start()
+        return Link(url, conn=conn, **kwargs)
+    except BaseException:
+        conn.close()
+        raise
 
 
 _link_ids = itertools.count(os.getpid())

@@ -153,7 +153,6 @@ class Pair:
     echo: object = None                 # a text stream: each child's stderr lines copied there as they come
     procs: list = field(default_factory=list)
     stderr: list = field(default_factory=list)
-    _asked: list = field(default_factory=list, init=False, repr=False)   # already sent SIGTERM
 
     @property
     def url(self) -> str:
@@ -194,11 +193,11 @@ class Pair:
         return bool(self.procs) and all(p.poll() is None for p in self.procs)
 
     def terminate(self) -> None:
-        """Ask both to stop (SIGTERM) without waiting; stop() then waits."""
+        """Ask both to stop (SIGTERM) without waiting; stop() then waits (asking again is
+        harmless: their handler only ends the loop)."""
         for p in self.procs:
-            if p.poll() is None and p not in self._asked:
+            if p.poll() is None:
                 p.send_signal(signal.SIGTERM)
-                self._asked.append(p)
 
     def stop(self) -> None:
         self.terminate()
@@ -212,7 +211,6 @@ class Pair:
             t.drain(1.0)
         self.procs.clear()
         self.stderr.clear()
-        self._asked.clear()
 
     def __enter__(self) -> "Pair":
         return self.start()

@@ -30,7 +30,7 @@ from pathlib import Path
 import numpy as np
 
 from gcs import fly as flying
-from gcs.link import Link, listen
+from gcs.link import link_after
 from gcs.missionfile import Mission
 from gcs.processes import Pair, claim_instance
 from quadlib import flightlog
@@ -44,15 +44,18 @@ def stats(values) -> dict:
     return {"median": statistics.median(values), "min": min(values), "max": max(values), "n": len(values)}
 
 
-def in_process(mission: Mission, controller: str):
+def in_process(mission: Mission, controller: str, control_hz: float | None = None, physics_hz: float | None = None):
+    """(wall seconds, log array) of one in-process flight, at the default rates or those given."""
     from fc.param_store import ParamStore
     from harness.closed_loop import fly_mission
+    from quadlib.simlink import CONTROL_HZ, PHYSICS_HZ
     from quadlib.vehicle import load_vehicle
 
     v = load_vehicle()
     t0 = time.perf_counter()
     f = fly_mission(v, v, ParamStore(controller), mission.items, mission.home,
-                    start_position_m=(*mission.start_m, 0.0))
+                    start_position_m=(*mission.start_m, 0.0), control_hz=control_hz or CONTROL_HZ,
+                    physics_hz=physics_hz or PHYSICS_HZ)
     return time.perf_counter() - t0, np.asarray(f.rows, dtype=float)
 
 
@@ -151,10 +154,8 @@ def full_system(mission: Mission, controller: str, repeat: int, out: Path, key_f
             t0 = time.perf_counter()
             pair = Pair(instance, controller, mission.start_ned, 0.0, out / "fc-logs", sim_args=sim_args,
                         fc_args=fc_args, cpu=cpu)
-            conn = listen(pair.url)   # as gcs fly: bound before the FC starts
             try:
-                pair.start()
-                link = Link(pair.url, timeout_s=30, signing_key=key, conn=conn)
+                link = link_after(pair.start, pair.url, timeout_s=30, signing_key=key)   # as gcs fly
                 startups.append(time.perf_counter() - t0)
                 for _ in range(repeat if k == 0 else 0):
                     before = [process_cpu_s(proc.pid) for proc in pair.procs]
@@ -166,7 +167,6 @@ def full_system(mission: Mission, controller: str, repeat: int, out: Path, key_f
                     logs.append(data)
                 link.close()
             finally:
-                conn.close()
                 pair.stop()
     finally:
         os.close(claim)
@@ -292,16 +292,24 @@ def campaign_throughput(mission: Mission, controller: str, workers: int, mission
 STATE_BYTES, CONTROLS_BYTES = 259, 44   # a lockstep step's two datagrams (ODOMETRY + EXTENDED_SYS_STATE; HIL_ACTUATOR_CONTROLS)
 
 
-def _echo(cpu: int, ports, rounds: int) -> None:
-    """The simulator's side of the bare hand-over: answer each datagram with a controls-sized one."""
+def _pinned_socket(cpu: int):
+    """This process on ``cpu``, and a loopback UDP socket waiting in recvfrom as a pair's do."""
     import socket
 
-    from quadlib.spin import block_in_recv, recv_blocking
+    from quadlib.spin import block_in_recv
 
     os.sched_setaffinity(0, {cpu})
     sock = socket.socket(socket.AF_INET, socket.SOCK_DGRAM)
     sock.bind(("127.0.0.1", 0))
     block_in_recv(sock, 2.0)
+    return sock
+
+
+def _echo(cpu: int, ports, rounds: int) -> None:
+    """The simulator's side of the bare hand-over: answer each datagram with a controls-sized one."""
+    from quadlib.spin import recv_blocking
+
+    sock = _pinned_socket(cpu)
     ports.put(sock.getsockname()[1])
     reply = bytes(CONTROLS_BYTES)
     for _ in range(rounds):
@@ -312,14 +320,9 @@ def _echo(cpu: int, ports, rounds: int) -> None:
 
 
 def _ping(cpu: int, port: int, rounds: int, batches: int, results) -> None:
-    import socket
+    from quadlib.spin import recv_blocking
 
-    from quadlib.spin import block_in_recv, recv_blocking
-
-    os.sched_setaffinity(0, {cpu})
-    sock = socket.socket(socket.AF_INET, socket.SOCK_DGRAM)
-    sock.bind(("127.0.0.1", 0))
-    block_in_recv(sock, 2.0)
+    sock = _pinned_socket(cpu)
     state, peer = bytes(STATE_BYTES), ("127.0.0.1", port)
     per = rounds // (batches + 1)
     out = []
@@ -403,23 +406,13 @@ RATES = ((250, 1000), (500, 1000), (1000, 1000), (250, 2000), (250, 4000))   # (
 def rate_scaling(mission: Mission, controller: str, repeat: int, out: Path) -> list[dict]:
     """Wall µs per control step at each (control, physics) rate of RATES, full system and
     in-process, each flight bit-identical between the two."""
-    from fc.param_store import ParamStore
-    from harness.closed_loop import fly_mission
-    from quadlib.vehicle import load_vehicle
-
-    v = load_vehicle()
     rows = []
     for control_hz, physics_hz in RATES:
         rates = ("--control-hz", str(control_hz))
         _, walls, logs = full_system(mission, controller, repeat, out, pairs=1,
                                      sim_args=(*rates, "--physics-hz", str(physics_hz)), fc_args=rates)
-        ip = []
-        for _ in range(repeat):
-            t0 = time.perf_counter()
-            f = fly_mission(v, v, ParamStore(controller), mission.items, mission.home,
-                            start_position_m=(*mission.start_m, 0.0), control_hz=control_hz, physics_hz=physics_hz)
-            ip.append(time.perf_counter() - t0)
-        ref = np.asarray(f.rows, dtype=float)
+        flights = [in_process(mission, controller, control_hz, physics_hz) for _ in range(repeat)]
+        ip, ref = [w for w, _ in flights], flights[-1][1]
         if any(not np.array_equal(lg, ref) for lg in logs):
             raise BenchError(f"at {control_hz:g}/{physics_hz:g} Hz the two loops did not fly bit-identical logs")
         n = len(ref)
@@ -602,10 +595,8 @@ def figure(r: dict, path: Path) -> Path:
     one = w["local"][0]["missions_per_min"]["median"]
     ax.plot(xs, [one * x for x in xs], ls=":", color="grey", label="linear in workers")
     if w["dask"]["missions_per_min"]:
-        d = w["dask"]
-        ax.errorbar([d["workers"]], [d["missions_per_min"]["median"]],
-                    yerr=[[d["missions_per_min"]["median"] - d["missions_per_min"]["min"]],
-                          [d["missions_per_min"]["max"] - d["missions_per_min"]["median"]]],
+        d = [w["dask"]]
+        ax.errorbar([w["dask"]["workers"]], med(d, "missions_per_min"), yerr=err(d, "missions_per_min"),
                     marker="s", capsize=3, ls="none", label="local Dask cluster")
     ax.set_xticks(xs)
     ax.set_xlabel(f"campaign workers ({w['cores']} CPUs)")

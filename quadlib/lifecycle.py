@@ -1,4 +1,5 @@
-"""Process lifetime helpers shared by the simulator and the flight controller."""
+"""Process lifetime helpers: the simulator's and the flight controller's (stop, pin, exit),
+and waiting on a child process through Ctrl-C (gcs, harness)."""
 from __future__ import annotations
 
 import os
@@ -29,18 +30,11 @@ def exit_with_parent(stop, period_s: float = 0.5) -> None:
     threading.Thread(target=watch, daemon=True, name="exit-with-parent").start()
 
 
-def check_cpu(cpu: int) -> None:
-    """ValueError naming the CPUs allowed unless this process may run on CPU ``cpu``."""
+def pin_to_cpu(cpu: int) -> None:
+    """Run this process on CPU ``cpu`` only; ValueError naming the CPUs allowed otherwise."""
     allowed = sorted(os.sched_getaffinity(0))
     if cpu not in allowed:
         raise ValueError(f"--cpu {cpu} is not one of this machine's CPUs ({', '.join(map(str, allowed))})")
-
-
-def pin_to_cpu(cpu: int) -> None:
-    """Run this process on CPU ``cpu`` only; ValueError naming the CPUs allowed otherwise.
-    The processes pin themselves once started up (imports, numba's cache), just before they
-    bind: the two of a pair then start on all CPUs at once and only fly on one."""
-    check_cpu(cpu)
     os.sched_setaffinity(0, {cpu})
 
 

@@ -7,7 +7,7 @@ import socket
 import sys
 
 from quadlib.config import ConfigError
-from quadlib.lifecycle import check_cpu, exit_now, on_stop, pin_to_cpu
+from quadlib.lifecycle import exit_now, on_stop, pin_to_cpu
 from quadlib.simlink import CONTROL_HZ, PHYSICS_HZ, sim_port
 from quadlib.vehicle import DEFAULT_VEHICLE, load_vehicle
 from quadlib import frames
@@ -62,7 +62,7 @@ def main(argv=None) -> int:
     try:
         params = load_vehicle(args.vehicle)
         if args.cpu is not None:
-            check_cpu(args.cpu)
+            pin_to_cpu(args.cpu)
     except (ConfigError, ValueError) as exc:
         print(f"sitl: {exc}", file=sys.stderr)
         return 2
@@ -70,12 +70,6 @@ def main(argv=None) -> int:
     yaw = math.pi / 2 - math.radians(args.start_yaw_deg)
     vehicle = SimVehicle(params, start_position_m=start, start_yaw_rad=yaw, physics_hz=args.physics_hz)
     kernel.warm_up()  # before binding: a peer that reaches us never waits on the compiler
-    if args.cpu is not None:
-        try:
-            pin_to_cpu(args.cpu)   # started up on any CPU: only the flying shares one
-        except (ValueError, OSError) as exc:   # the CPUs allowed changed since check_cpu
-            print(f"sitl: {exc}", file=sys.stderr)
-            return 2
     sock = socket.socket(socket.AF_INET, socket.SOCK_DGRAM)
     port = sim_port(args.instance)
     try:

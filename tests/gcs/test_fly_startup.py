@@ -10,7 +10,7 @@ import time
 
 from pymavlink.dialects.v20 import common as mav
 
-from gcs.link import Link, listen
+from gcs.link import link_after
 from gcs.processes import Pair, claim_instance
 from tests.pairs import FIRST_TEST_INSTANCE
 
@@ -19,10 +19,8 @@ def test_a_link_listening_before_the_pair_starts_hears_the_first_heartbeat_and_h
     instance, claim = claim_instance(FIRST_TEST_INSTANCE)
     try:
         pair = Pair(instance, "smc", (0.0, 3.0, 0.0), 0.0, tmp_path)
-        conn = listen(pair.url)
-        pair.start()
         try:
-            link = Link(pair.url, timeout_s=20, conn=conn)
+            link = link_after(pair.start, pair.url, timeout_s=20)
             assert link.heartbeat.get_seq() == 0          # the FC's first message of all
             seen = []
             end = time.monotonic() + 5.0
@@ -40,7 +38,6 @@ def test_a_link_listening_before_the_pair_starts_hears_the_first_heartbeat_and_h
             pair.terminate()
             assert [p.wait(timeout=10) for p in pair.procs] == [0, 0]
         finally:
-            conn.close()
             tails = list(pair.stderr)
             pair.stop()
         lines = [t.last() for t in tails]
