@@ -43,10 +43,10 @@ def _slots(law: str):
 
 SMC_GAIN, BS_GAIN, PID_GAIN = _slots("smc"), _slots("backstepping"), _slots("pid")
 LAW_GAINS = {"smc": SMC_GAIN._fields, "backstepping": BS_GAIN._fields, "pid": PID_GAIN._fields}
-# inp layout: sample, last commands, reference, memory (filter valid flag, filter, law), then the
-# reference's jerk and snap (after the rest, as in fc.control.types.Reference)
-POS, VEL, Q, RATES, LAST, RPOS, RVEL, RACC, YAW, YAWR, YAWA, FVALID, FILT, LMEM, RJERK, RSNAP, N_IN = (
-    0, 3, 6, 10, 13, 17, 20, 23, 26, 27, 28, 29, 30, 34, 42, 45, 48)
+# inp layout: sample, last commands, the reference's position and its four derivatives (one
+# block of 15, as fc.executor.Plan.fill writes it), yaw, memory (filter valid flag, filter, law)
+POS, VEL, Q, RATES, LAST, RPOS, RVEL, RACC, RJERK, RSNAP, YAW, YAWR, YAWA, FVALID, FILT, LMEM, N_IN = (
+    0, 3, 6, 10, 13, 17, 20, 23, 26, 29, 32, 33, 34, 35, 36, 40, 48)
 # out layout: U, commands (float32 values), filter, law memory, x1..x12, Ω, fault (1 state, 2 reference)
 U_, CMD, OFILT, OLMEM, X, OMEGA, FAULT, N_OUT = 0, 4, 8, 12, 20, 32, 33, 34
 
@@ -176,6 +176,36 @@ def step(k, inp, out):
     for j in range(4):
         out[CMD + j] = np.float32(mixer.command(sq[j], k[OMAX]))
 
+
+@njit(cache=True)
+def period(k, inp, out, row, t, seq):
+    """A flight's control period (fc.flight.Flight.step): ``step``, then, unless it faulted,
+    the log row (quadlib.flightlog.COLUMNS, as Flight's plain path writes it) and what the
+    next period reads back — commands, filter (now valid) and law memory — carried into
+    ``inp``. Returns out[FAULT]."""
+    step(k, inp, out)
+    if out[FAULT] != 0.0:
+        return out[FAULT]
+    x = out[X:X + 12]
+    row[0] = t
+    row[1], row[2], row[3], row[4], row[5], row[6] = x[8], x[10], x[6], x[9], x[11], x[7]
+    row[7], row[8], row[9] = x[0], x[2], x[4]
+    row[10], row[11], row[12] = inp[RATES], -inp[RATES + 1], -inp[RATES + 2]    # FRD → FLU body rates
+    for j in range(9):
+        row[13 + j] = inp[RPOS + j]
+    row[22] = inp[YAW]
+    for j in range(4):
+        row[23 + j] = out[U_ + j]
+        row[27 + j] = out[CMD + j]
+        inp[LAST + j] = out[CMD + j]
+        inp[FILT + j] = out[OFILT + j]
+    row[31] = seq
+    inp[FVALID] = 1.0
+    for j in range(8):
+        inp[LMEM + j] = out[OLMEM + j]
+    return 0.0
+
+
 def warm_up() -> None:
     """Compile (or load from the cache) before a process opens its sockets."""
     if COMPILED:
@@ -185,6 +215,7 @@ def warm_up() -> None:
             inp = np.zeros(N_IN)
             inp[Q] = 1.0
             step(k, inp, np.zeros(N_OUT))
+            period(k, inp, np.zeros(N_OUT), np.zeros(32), 0.0, 0.0)
 
 
 cache_follows(__name__, backstepping, mixer, outer, pid, smc, types, vehicle_state, frames)   # the compiled functions here inline these modules' code

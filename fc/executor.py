@@ -59,6 +59,7 @@ class Leg:
     seq: int | Callable[[float], int]      # mission item being flown
     kind: str
     end: tuple = ZERO                      # position at the end (for the next leg)
+    fill: Callable | None = None           # (τ, buf, at) → seq, fn's values written to buf[at:at + 15]
 
 
 def _hold(point, duration, seq, kind="hold") -> Leg:
@@ -159,21 +160,29 @@ def _axis_higher(c, u, ds, dds, d3s, d4s):
 
 
 @njit(cache=True)
-def _spline_point(tau, ramp, knots, coef):
-    """(pos, vel, acc, jerk, snap) at time tau on the spline with coef[i, axis] =
-    (c3, c2, c1, c0) on [knots[i], knots[i+1]], flown along its ramp. Compiled: scipy's
-    per-call overhead was a third of a control step, and this loop in Python a sixth."""
+def _spline_fill(tau, ramp, knots, coef, buf, at):
+    """Position, velocity, acceleration, jerk and snap (x, y, z each) at time tau on the
+    spline with coef[i, axis] = (c3, c2, c1, c0) on [knots[i], knots[i+1]], flown along its
+    ramp, into buf[at:at + 15]; returns how many knots lie at or before the point. Compiled:
+    scipy's per-call overhead was a third of a control step, and this loop in Python a sixth."""
     s, ds, dds = _ramp(tau, ramp)
     d3s, d4s = _ramp_higher(tau, ramp)
-    i = min(max(np.searchsorted(knots, s, side="right") - 1, 0), coef.shape[0] - 1)
+    passed = np.searchsorted(knots, s, side="right")
+    i = min(max(passed - 1, 0), coef.shape[0] - 1)
     u = s - knots[i]
-    x, vx, ax = _axis(coef[i, 0], u, ds, dds)
-    y, vy, ay = _axis(coef[i, 1], u, ds, dds)
-    z, vz, az = _axis(coef[i, 2], u, ds, dds)
-    jx, sx = _axis_higher(coef[i, 0], u, ds, dds, d3s, d4s)
-    jy, sy = _axis_higher(coef[i, 1], u, ds, dds, d3s, d4s)
-    jz, sz = _axis_higher(coef[i, 2], u, ds, dds, d3s, d4s)
-    return (x, y, z), (vx, vy, vz), (ax, ay, az), (jx, jy, jz), (sx, sy, sz)
+    for a in range(3):
+        buf[at + a], buf[at + 3 + a], buf[at + 6 + a] = _axis(coef[i, a], u, ds, dds)
+        buf[at + 9 + a], buf[at + 12 + a] = _axis_higher(coef[i, a], u, ds, dds, d3s, d4s)
+    return passed
+
+
+@njit(cache=True)
+def _spline_point(tau, ramp, knots, coef):
+    """_spline_fill's values as (pos, vel, acc, jerk, snap)."""
+    b = np.empty(15)
+    _spline_fill(tau, ramp, knots, coef, b, 0)
+    return ((b[0], b[1], b[2]), (b[3], b[4], b[5]), (b[6], b[7], b[8]), (b[9], b[10], b[11]),
+            (b[12], b[13], b[14]))
 
 
 @njit(cache=True)
@@ -203,7 +212,10 @@ def _path(points, seqs, speed, accel) -> Leg | None:
 
     def seq(tau):
         return sq[min(_spline_knot(tau, ramp, knots), len(sq) - 1)]
-    return Leg(T, fn, seq, "path", tuple(P[-1].tolist()))
+
+    def fill(tau, buf, at):
+        return sq[min(_spline_fill(tau, ramp, knots, coef, buf, at), len(sq) - 1)]
+    return Leg(T, fn, seq, "path", tuple(P[-1].tolist()), fill)
 
 
 def warm_up() -> None:
@@ -211,6 +223,7 @@ def warm_up() -> None:
     leg = _path([(0.0, 0.0, 0.0), (1.0, 0.0, 0.0), (1.0, 1.0, 0.0), (0.0, 1.0, 1.0)], [0, 1, 2, 3], 1.0, 1.0)
     leg.fn(0.5)
     leg.seq(0.5)
+    leg.fill(0.5, np.zeros(15), 0)
 
 
 def _land(start, speed, accel, seq) -> Leg:
@@ -258,6 +271,16 @@ class Plan:
         pos, vel, acc, jerk, snap = leg.fn(tau)
         seq = leg.seq(tau) if callable(leg.seq) else leg.seq
         return Reference(pos_m=pos, vel_m_s=vel, acc_m_s2=acc, jerk_m_s3=jerk, snap_m_s4=snap), seq, leg.kind
+
+    def fill(self, t: float, buf, at: int) -> tuple[int, str]:
+        """reference(t)'s position, velocity, acceleration, jerk and snap into buf[at:at + 15]
+        (a flight's compiled step reads them there); returns (seq, leg kind)."""
+        leg, tau = self.locate(t)
+        if leg.fill is not None:
+            return leg.fill(tau, buf, at), leg.kind
+        pos, vel, acc, jerk, snap = leg.fn(tau)
+        buf[at:at + 15] = (*pos, *vel, *acc, *jerk, *snap)
+        return (leg.seq(tau) if callable(leg.seq) else leg.seq), leg.kind
 
 
 def hold_plan(point) -> Plan:

@@ -12,9 +12,13 @@ from dataclasses import dataclass
 
 from pymavlink.dialects.v20 import common as mav
 
-from fc.control import Controller
+import numpy as np
+
+from fc import compiled_step as kernel
+from fc.control import Controller, Reference
+from fc.control.controller import Memory
 from fc.executor import Plan
-from fc.step import control_step
+from fc.step import NONE_FILTER, Compiled, control_step_plain
 from quadlib import flightlog
 from quadlib.simlink import VehicleSample
 
@@ -58,6 +62,7 @@ class Outcome(enum.Enum):
 # off is a hop at lift-off (thrust just above the weight, a noisy state, a gust), not a
 # landing: the takeoff goes on, as PX4's land detector would not call it landed either.
 TAKEOFF_CLEARANCE_M = 0.05
+LOG_ROWS = 8192   # rows a flight's log starts with (a figure-8 takes 7,300); it doubles when full
 
 
 @dataclass(frozen=True)
@@ -68,11 +73,26 @@ class Limits:
 
 
 class Flight:
+    """``step`` runs the compiled period (fc.compiled_step.period: the step, the log row and
+    the carried memory in one call, the reference written by Plan.fill straight into its
+    input) when numba is there, and the readable path (fc.step.control_step_plain and this
+    module's own row) otherwise or when an input is not finite; the two give the same bits."""
+
     def __init__(self, controller: Controller, plan: Plan, limits: Limits, t0_us: int, in_mission: bool = True):
         self.controller, self.limits, self.t0_us = controller, limits, t0_us
-        self.memory = controller.initial_memory()
+        self._memory = controller.initial_memory()   # the readable path's; the compiled one's is in _inp
         self.controls = (0.0, 0.0, 0.0, 0.0)
-        self.rows: list[tuple] = []
+        self._log = np.empty((LOG_ROWS, len(flightlog.COLUMNS)))
+        self._n = 0
+        self._compiled = kernel.COMPILED
+        if self._compiled:
+            c = controller.compiled
+            if c is None:
+                c = controller.compiled = Compiled(controller)
+            self._k, self._out = c.k, c.out
+            self._inp = np.zeros(kernel.N_IN)
+            if c.pid:
+                self._inp[kernel.LMEM:kernel.LMEM + 8] = NONE_FILTER
         self.airborne = False
         self.liftoff_z = 0.0      # altitude at the last lift-off, and the most risen above it since
         self.risen_m = 0.0
@@ -80,7 +100,7 @@ class Flight:
         self.in_mission = in_mission
         self.seq = -1
         self.kind = ""
-        self.last_ref = None
+        self._ref: Reference | None = None
         self.set_plan(plan, t0_us)
 
     def set_plan(self, plan: Plan, now_us: int, in_mission: bool | None = None) -> None:
@@ -89,24 +109,71 @@ class Flight:
         if in_mission is not None:
             self.in_mission = in_mission
 
+    @property
+    def rows(self) -> np.ndarray:
+        """The log so far (a view: rows × flightlog.COLUMNS)."""
+        return self._log[:self._n]
+
+    @property
+    def last_ref(self) -> Reference | None:
+        """The reference of the last step."""
+        if self._ref is None and self._compiled and self.kind:   # kind: a reference was filled in
+            r = self._inp[kernel.RPOS:kernel.RPOS + 15].tolist()
+            self._ref = Reference(pos_m=tuple(r[0:3]), vel_m_s=tuple(r[3:6]), acc_m_s2=tuple(r[6:9]),
+                                  jerk_m_s3=tuple(r[9:12]), snap_m_s4=tuple(r[12:15]))
+        return self._ref
+
     def step(self, s: VehicleSample) -> tuple:
         """Commands answering sample ``s``; sets ``outcome`` when the flight is over."""
         t = (s.time_usec - self.t0_us) * 1e-6
-        ref, seq, kind = self.plan.reference((s.time_usec - self.plan_t0_us) * 1e-6)
-        self.seq, self.kind, self.last_ref = seq, kind, ref
-        r = control_step(self.controller, s, ref, self.memory, self.controls)
-        x = r.state.x
-        self.memory = r.output.memory
-        self.controls = r.controls
-        p, q, rr = s.rates_frd_rad_s[0], -s.rates_frd_rad_s[1], -s.rates_frd_rad_s[2]
-        self.rows.append((t, x[8], x[10], x[6], x[9], x[11], x[7], x[0], x[2], x[4], p, q, rr,
-                          *ref.pos_m, *ref.vel_m_s, *ref.acc_m_s2, ref.yaw_rad, *r.output.U, *r.controls, seq))
-        self.outcome = self._judge(s, t, x, ref, r.output.fault)
+        tau = (s.time_usec - self.plan_t0_us) * 1e-6
+        if self._n == len(self._log):
+            self._log = np.concatenate([self._log, np.empty_like(self._log)])
+        if self._compiled:
+            inp = self._inp
+            self.seq, self.kind = self.plan.fill(tau, inp, kernel.RPOS)
+            self._ref = None
+            inp[:kernel.LAST] = (*s.pos_ned_m, *s.vel_ned_m_s, *s.q_ned_frd, *s.rates_frd_rad_s)
+            fault = kernel.period(self._k, inp, self._out, self._log[self._n], t, float(self.seq))
+            if fault == 0.0:
+                self._n += 1
+                o = self._out.tolist()
+                self.controls = tuple(o[kernel.CMD:kernel.CMD + 4])
+                self.outcome = self._judge(s, t, o[kernel.X:kernel.X + 12], inp[kernel.RPOS:kernel.RPOS + 3].tolist(),
+                                           False)
+            else:   # a non-finite input: the readable path reports the fault
+                self._step_plain(s, t, self.last_ref, self.memory)
+        else:
+            ref, self.seq, self.kind = self.plan.reference(tau)
+            self._ref = ref
+            self._step_plain(s, t, ref, self._memory)
         if self.outcome is not None:
             self.controls = (0.0, 0.0, 0.0, 0.0)
         return self.controls
 
-    def _judge(self, s, t, x, ref, fault):
+    @property
+    def memory(self) -> Memory:
+        """The controller's memory for the next step, as the readable path holds it."""
+        if not self._compiled:
+            return self._memory
+        inp = self._inp
+        if inp[kernel.FVALID] == 0.0:
+            return self.controller.initial_memory()
+        law = tuple(inp[kernel.LMEM:kernel.LMEM + 8].tolist()) if self.controller.name == "pid" else None
+        return Memory(tuple(inp[kernel.FILT:kernel.FILT + 4].tolist()), law)
+
+    def _step_plain(self, s, t, ref, memory) -> None:
+        r = control_step_plain(self.controller, s, ref, memory, self.controls)
+        x = r.state.x
+        self._memory = r.output.memory
+        self.controls = r.controls
+        p, q, rr = s.rates_frd_rad_s[0], -s.rates_frd_rad_s[1], -s.rates_frd_rad_s[2]
+        self._log[self._n] = (t, x[8], x[10], x[6], x[9], x[11], x[7], x[0], x[2], x[4], p, q, rr,
+                              *ref.pos_m, *ref.vel_m_s, *ref.acc_m_s2, ref.yaw_rad, *r.output.U, *r.controls, self.seq)
+        self._n += 1
+        self.outcome = self._judge(s, t, x, ref.pos_m, r.output.fault)
+
+    def _judge(self, s, t, x, ref_pos, fault):
         if s.crashed:
             return Outcome.CRASHED
         if not s.landed:
@@ -124,7 +191,7 @@ class Flight:
         tilt = math.acos(max(-1.0, min(1.0, math.cos(x[0]) * math.cos(x[2]))))
         if tilt > self.limits.tilt_max_rad:
             return Outcome.DIVERGED_TILT
-        err = math.dist((x[8], x[10], x[6]), ref.pos_m)
+        err = math.dist((x[8], x[10], x[6]), ref_pos)
         if err > self.limits.pos_err_max_m:
             return Outcome.DIVERGED_POSITION
         if t > self.limits.time_max_s:
@@ -137,10 +204,8 @@ class Flight:
         self.controls = (0.0, 0.0, 0.0, 0.0)
 
     def log_array(self):
-        """The log rows as one float64 array (rows × flightlog.COLUMNS)."""
-        import numpy as np
-
-        return np.asarray(self.rows, dtype=float).reshape(-1, len(flightlog.COLUMNS))
+        """The log rows as one float64 array (rows × flightlog.COLUMNS), a copy."""
+        return self.rows.copy()
 
     def summary(self, data=None) -> dict:
         """Indices (float64) over the whole flight (``data``: log_array(), if already made)

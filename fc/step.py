@@ -20,7 +20,7 @@ from fc.control.types import State
 from fc.vehicle_state import control_state
 from quadlib.simlink import VehicleSample, f32s
 
-_NONE_FILTER = (0.0, math.nan) * 4   # the PID's INITIAL_MEMORY, None as NaN (only a first step has None)
+NONE_FILTER = (0.0, math.nan) * 4   # the PID's INITIAL_MEMORY, None as NaN (only a first step has None)
 _ZEROS8 = (0.0,) * 8
 
 
@@ -38,7 +38,7 @@ def control_step_plain(controller: Controller, sample: VehicleSample, ref: Refer
     return StepResult(controls=controls, output=out, state=state)
 
 
-class _Compiled:
+class Compiled:
     """The kernel's constants and buffers for one controller."""
 
     def __init__(self, controller: Controller):
@@ -54,14 +54,13 @@ def control_step(controller: Controller, sample: VehicleSample, ref: Reference, 
         return control_step_plain(controller, sample, ref, memory, last_controls)
     c = controller.compiled
     if c is None:
-        c = controller.compiled = _Compiled(controller)
+        c = controller.compiled = Compiled(controller)
     law = memory.law
     c.inp[:kernel.N_IN] = (*sample.pos_ned_m, *sample.vel_ned_m_s, *sample.q_ned_frd, *sample.rates_frd_rad_s,
-                           *last_controls, *ref.pos_m, *ref.vel_m_s, *ref.acc_m_s2, ref.yaw_rad,
-                           ref.yaw_rate_rad_s, ref.yaw_acc_rad_s2, memory.filt is not None,
-                           *(memory.filt or (0.0,) * 4),
-                           *((_NONE_FILTER if law is None or None in law else law) if c.pid else _ZEROS8),
-                           *ref.jerk_m_s3, *ref.snap_m_s4)
+                           *last_controls, *ref.pos_m, *ref.vel_m_s, *ref.acc_m_s2, *ref.jerk_m_s3,
+                           *ref.snap_m_s4, ref.yaw_rad, ref.yaw_rate_rad_s, ref.yaw_acc_rad_s2,
+                           memory.filt is not None, *(memory.filt or (0.0,) * 4),
+                           *((NONE_FILTER if law is None or None in law else law) if c.pid else _ZEROS8))
     kernel.step(c.k, c.inp, c.out)
     o = c.out.tolist()
     if o[kernel.FAULT]:

@@ -235,7 +235,7 @@ class FcEnd:
         m = self.mav
         n = put_controls(self._tx, time_usec, controls, m.seq, m.srcSystem, m.srcComponent)
         m.seq = (m.seq + 1) % 256
-        return bytes(self._tx[:n])
+        return self._tx[:n].tobytes()
 
 
 def warm_up() -> None:

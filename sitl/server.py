@@ -203,7 +203,7 @@ class LockstepServer:
         self._driving(addr)
         self._next_period()
         self.mav.seq = (self.mav.seq + 2) % 256     # the two frames it wrote
-        self._send_state(bytes(self._tx[:size]))
+        self._send_state(self._tx[:size].tobytes())
         return True
 
     def _on_controls(self, time_usec: int, controls) -> None:

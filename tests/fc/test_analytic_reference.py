@@ -146,7 +146,7 @@ def test_a_whole_mission_flies_the_same_bits_compiled_and_plain_in_mode_1(law, m
         f = fly_mission(VEHICLE, VEHICLE, store, mission.items, mission.home, start_position_m=(*mission.start_m, 0.0))
         return np.asarray(f.rows)
     compiled = fly_it()
-    monkeypatch.setattr(flight_module, "control_step", control_step_plain)
+    monkeypatch.setattr(flight_module.kernel, "COMPILED", False)
     plain = fly_it()
     assert compiled.shape == plain.shape and np.array_equal(compiled.view(np.uint64), plain.view(np.uint64))
 
@@ -168,14 +168,14 @@ def fly(law, mode):
     assert store.set("POS_REF_MODE", mode) is None
     mission = missionfile.load(FIGURE8)
     tracked = []
-    step = flight_module.control_step
+    step = flight_module.Flight.step
 
-    def recording(controller, sample, ref, memory, last):
-        r = step(controller, sample, ref, memory, last)
-        tracked.append(r.output.memory.filt)
-        return r
+    def recording(self, sample):
+        controls = step(self, sample)
+        tracked.append(self.memory.filt)
+        return controls
     with pytest.MonkeyPatch.context() as mp:
-        mp.setattr(flight_module, "control_step", recording)
+        mp.setattr(flight_module.Flight, "step", recording)
         f = fly_mission(VEHICLE, VEHICLE, store, mission.items, mission.home, start_position_m=(*mission.start_m, 0.0))
     return f, f.log_array(), np.array(tracked)
 

@@ -100,6 +100,47 @@ def test_a_whole_mission_flies_the_same_bits_compiled_and_plain(law, monkeypatch
                         start_position_m=(*mission.start_m, 0.0))
         return np.asarray(f.rows)
     compiled = fly()
-    monkeypatch.setattr(flight_module, "control_step", control_step_plain)
+    monkeypatch.setattr(flight_module.kernel, "COMPILED", False)
     plain = fly()
     assert compiled.shape == plain.shape and np.array_equal(compiled.view(np.uint64), plain.view(np.uint64))
+
+
+def _fly_figure8(law, monkeypatch=None, bad_at=None):
+    """The figure-8 in process; with ``bad_at`` the sample of that step has a NaN velocity."""
+    from fc.flight import Outcome
+    import harness.closed_loop as closed_loop
+
+    mission = missionfile.load("missions/figure8.yaml")
+    if bad_at is not None:
+        sample, n = closed_loop.telemetry.sample, [0]
+
+        def poisoned(*args):
+            s = sample(*args)
+            n[0] += 1
+            return s._replace(vel_ned_m_s=(math.nan, 0.0, 0.0)) if n[0] == bad_at else s
+        monkeypatch.setattr(closed_loop.telemetry, "sample", poisoned)
+    f = fly_mission(VEHICLE, VEHICLE, ParamStore(law), mission.items, mission.home,
+                    start_position_m=(*mission.start_m, 0.0))
+    assert (f.outcome is Outcome.CONTROLLER_FAULT) == (bad_at is not None)
+    return f
+
+
+@pytest.mark.parametrize("law", LAWS)
+def test_a_fault_in_the_middle_of_a_flight_ends_it_with_the_same_log_on_both_paths(law, monkeypatch):
+    """A NaN in the 2,000th sample: the compiled period hands the step to the plain path,
+    which reports the fault; the log up to it and its last row are the plain path's bits."""
+    compiled = _fly_figure8(law, monkeypatch, bad_at=2000)
+    rows = np.array(compiled.rows)
+    assert len(rows) == 2000 and np.isnan(rows[-1, 5]) and not np.isnan(rows[:-1]).any()   # NED north = ENU y
+    with monkeypatch.context() as mp:
+        mp.setattr(flight_module.kernel, "COMPILED", False)
+        plain = np.array(_fly_figure8(law, mp, bad_at=2000).rows)
+    assert np.array_equal(rows.view(np.uint64), plain.view(np.uint64))
+
+
+def test_a_log_longer_than_its_first_buffer_grows_without_changing_a_bit(monkeypatch):
+    whole = np.array(_fly_figure8("smc").rows)
+    monkeypatch.setattr(flight_module, "LOG_ROWS", 1000)     # 7,289 rows: the buffer doubles three times
+    grown = _fly_figure8("smc")
+    assert len(grown._log) == 8000
+    assert np.array_equal(whole.view(np.uint64), np.array(grown.rows).view(np.uint64))

@@ -158,7 +158,7 @@ def test_the_tilt_failsafe_is_the_angle_between_body_z_and_up(phi, theta):
                store.limits(), 0)
     airborne = VehicleSample(0, (0.0, 0.0, -2.0), (0.0, 0.0, 0.0), (1.0, 0.0, 0.0, 0.0), (0.0, 0.0, 0.0), False, False)
     x = (phi, 0.0, theta, 0.0, 0.0, 0.0, 2.0, 0.0, 0.0, 0.0, 0.0, 0.0)
-    outcome = f._judge(airborne, 0.1, x, Reference(pos_m=(0.0, 0.0, 2.0)), None)
+    outcome = f._judge(airborne, 0.1, x, (0.0, 0.0, 2.0), None)
     tilt = {(0.0, 1.25): 1.25, (1.25, 0.0): 1.25, (0.95, 0.95): 1.2256, (0.8, 0.0): 0.8, (0.0, -1.15): 1.15}[(phi, theta)]
     assert math.acos(math.cos(phi) * math.cos(theta)) == pytest.approx(tilt, abs=1e-4)   # by hand
     assert outcome is (Outcome.DIVERGED_TILT if tilt > 1.2 else None)

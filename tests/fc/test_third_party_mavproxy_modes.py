@@ -21,12 +21,14 @@ from tests.pairs import pair
 def test_mavproxy_arms_without_a_mission_takes_off_returns_home_and_is_told_why_offboard_is_refused(tmp_path,
                                                                                                       instance):
     with pair(instance, tmp_path, sim_args=("--speedup", "1"), connect=False):
-        out = mavproxy.session(gcs_port(instance), [
-            (6.0, "long DO_SET_MODE 1 6 0"),        # OFFBOARD with no setpoints streaming: refused, with the reason
-            (1.0, "arm throttle"),                  # no mission: PX4 arms in HOLD all the same
-            (1.0, "takeoff 2"),                     # param7 2 m AMSL is below home: MIS_TAKEOFF_ALT, 2.5 m
-            (8.0, "long NAV_RETURN_TO_LAUNCH"),     # up to 5 m, 3 m home, 5 m down: ≈ 25 s
-            (32.0, "")], tmp_path, seconds=60.0)
+        lines = mavproxy.timed_session(gcs_port(instance), [   # each step once MAVProxy printed the last one's answer
+            ("online system 1", "long DO_SET_MODE 1 6 0"),   # OFFBOARD with no setpoints streaming: refused, with the reason
+            ("DO_SET_MODE: ", "arm throttle"),               # no mission: PX4 arms in HOLD all the same
+            ("COMPONENT_ARM_DISARM: ", "takeoff 2"),         # param7 2 m AMSL is below home: MIS_TAKEOFF_ALT, 2.5 m
+            ("NAV_TAKEOFF: ", ""),
+            (7.0, "long NAV_RETURN_TO_LAUNCH"),              # up to 5 m, 3 m home, 5 m down: ≈ 25 s
+            ("flight 1 ended", "")], tmp_path, wait_s=60.0)
+    out = "\n".join(text for _, text in lines)
     acks = [ln.split("Got COMMAND_ACK: ")[1].strip() for ln in out.splitlines() if "Got COMMAND_ACK: " in ln]
     assert "COMPONENT_ARM_DISARM: ACCEPTED" in acks and "NAV_TAKEOFF: ACCEPTED" in acks, out
     assert "OFFBOARD refused: no setpoint in the last 0.5 s" in out, out
