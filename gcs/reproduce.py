@@ -244,22 +244,10 @@ def study_flights(out: Path, controllers, seeds, protocol: str) -> dict:
     flights = {}
     for c in controllers:
         s = study_best_seed(out, c, seeds, protocol)
-        gains = json.loads((campaign_dir(out, c, s, protocol) / "best" / "summary.json").read_text())["gains"]
+        gains = _study_gains(out, c, s, protocol)
         for slug, label, dist in STUDY_SCENARIOS:
-            d = out / "study" / protocol / f"{c}-{slug}"
-            if not _flown_with(d, gains):
-                say(f"[study {protocol}] {c} (seed {s} gains): {label}")
-                vehicle = scenario_vehicle(out, slug, dist)
-                summary, data = flying.fly_on_new_pair(mission, c, gains, d / "fc-logs", 0.0,
-                                                       sim_args=("--vehicle", str(vehicle)))
-                summary["metrics"] = flightlog.flight_metrics(data)
-                if slug == "nominal":
-                    flying.write_outputs(d, summary, data)
-                    (d / "flight.csv").unlink()   # 2 MB a flight; the figures stay, a re-run re-flies it
-                else:
-                    flying.write_summary(d, summary)
-                shutil.rmtree(d / "fc-logs", ignore_errors=True)
-            flights[(c, slug)] = json.loads((d / "summary.json").read_text())
+            flights[(c, slug)] = _scenario_flight(out, mission, c, s, protocol, gains, (slug, label, dist),
+                                                  out / "study" / protocol / f"{c}-{slug}", figures=slug == "nominal")
         d = out / "study" / protocol / f"{c}-analytic"
         if not _flown_with(d, {**gains, "POS_REF_MODE": 1.0}):   # the same gains, POS_REF_MODE 1 for the filter
             say(f"[study {protocol}] {c} (seed {s} gains): nominal, analytic references")
@@ -269,6 +257,55 @@ def study_flights(out: Path, controllers, seeds, protocol: str) -> dict:
             shutil.rmtree(d / "fc-logs", ignore_errors=True)
         flights[(c, "analytic")] = json.loads((d / "summary.json").read_text())
     return flights
+
+
+def _study_gains(out: Path, controller: str, seed: int, protocol: str) -> dict:
+    return json.loads((campaign_dir(out, controller, seed, protocol) / "best" / "summary.json").read_text())["gains"]
+
+
+def _scenario_flight(out: Path, mission, controller: str, seed: int, protocol: str, gains: dict, scenario,
+                     d: Path, figures: bool = False) -> dict:
+    """The summary (with metrics) of ``gains`` flown on ``scenario`` (slug, label, disturbances)
+    in ``d``; flown only if ``d`` holds no finished flight of these gains. ``figures``: also the
+    flight's figures (not its 2 MB CSV)."""
+    slug, label, dist = scenario
+    if not _flown_with(d, gains):
+        say(f"[study {protocol}] {controller} (seed {seed} gains): {label}")
+        vehicle = scenario_vehicle(out, slug, dist)
+        summary, data = flying.fly_on_new_pair(mission, controller, gains, d / "fc-logs", 0.0,
+                                               sim_args=("--vehicle", str(vehicle)))
+        summary["metrics"] = flightlog.flight_metrics(data)
+        if figures:
+            flying.write_outputs(d, summary, data)
+            (d / "flight.csv").unlink()   # 2 MB a flight; the figures stay, a re-run re-flies it
+        else:
+            flying.write_summary(d, summary)
+        shutil.rmtree(d / "fc-logs", ignore_errors=True)
+    return json.loads((d / "summary.json").read_text())
+
+
+def shipped_seed(out: Path, controller: str, seeds, protocol: str) -> tuple[int, list]:
+    """(seed, passed over) of the gains the flight controller ships from ``protocol``: the
+    lowest fitness among the seeds whose best gains complete every scenario of STUDY_SCENARIOS
+    (none of the shipped gains may diverge under a disturbance), and the [(seed, [scenario
+    slugs not completed])] of the better seeds passed over for it. The best seed's flights are
+    the study's (out/study/<protocol>/<law>-<slug>); another seed's are flown into
+    out/study/<protocol>/candidates/. If no seed completes them all, the best seed."""
+    mission = missionfile.load_named(MISSION)
+    best = study_best_seed(out, controller, seeds, protocol)
+    passed_over = []
+    for s in sorted(seeds, key=lambda s: (campaign_result(out, controller, s, protocol)["best_fitness"], s)):
+        gains = _study_gains(out, controller, s, protocol)
+        failed = []
+        for scenario in STUDY_SCENARIOS:
+            d = out / "study" / protocol / (f"{controller}-{scenario[0]}" if s == best else
+                                            f"candidates/{controller}-seed{s}-{scenario[0]}")
+            if not _scenario_flight(out, mission, controller, s, protocol, gains, scenario, d)["completed"]:
+                failed.append(scenario[0])
+        if not failed:
+            return s, passed_over
+        passed_over.append((s, failed))
+    return best, passed_over
 
 
 def _flown_with(d: Path, gains: dict) -> bool:
@@ -474,16 +511,23 @@ def figures(out: Path, r: dict, seeds=SEEDS) -> list[Path]:
 def default_gains(out: Path, controller: str, seeds, protocol: str = "a") -> str:
     """fc/gains/<controller>.yaml text holding the best campaign's gains of ``protocol``, one
     key per line with its unit (the float32 values flown, written exactly)."""
-    s = best_seed(out, controller, seeds) if protocol == "a" else study_best_seed(out, controller, seeds, protocol)
+    passed_over = []
+    if protocol == "a":
+        s = best_seed(out, controller, seeds)
+    else:
+        s, passed_over = shipped_seed(out, controller, seeds, protocol)
     d = campaign_dir(out, controller, s, protocol)
     best = load_yaml_mapping(d / "best.yaml")
     fit = campaign_result(out, controller, s, protocol)["best_fitness"]
     specs = {p.key: p for p in section_params(controller)}
     outer = {p.key: p for p in section_params(OUTER_LOOP)}
     what = "the paper's protocol (a)" if protocol == "a" else f"protocol {protocol}: {PROTOCOL_TEXT[protocol]}"
-    lines = [f"# {controller}: PSO-tuned by `python -m gcs reproduce`, {what}: the best of seeds "
-             f"{', '.join(map(str, seeds))} (seed {s}, fitness {fit:.6f} on the figure-8);",
-             f"# results/{d.parent.name}/{controller}-seed{s}/. Bounds and their reasons: gcs/bounds/."]
+    which = "the best" if protocol == "a" else "the best that completes every robustness scenario"
+    lines = [f"# {controller}: PSO-tuned by `python -m gcs reproduce`, {what}: {which} of seeds "
+             f"{', '.join(map(str, seeds))} (seed {s}, fitness {fit:.6f} on the figure-8);"]
+    lines += [f"# passed over: seed {p} (fitness {campaign_result(out, controller, p, protocol)['best_fitness']:.6f}"
+              f", did not complete: {', '.join(failed)});" for p, failed in passed_over]
+    lines += [f"# results/{d.parent.name}/{controller}-seed{s}/. Bounds and their reasons: gcs/bounds/."]
     for key, value in best.items():
         if key == "outer_loop":
             lines.append("outer_loop:   # shared outer loop (eq 41-42)" + (", not tuned by the paper's PSO"
@@ -528,8 +572,12 @@ def reproduce(out: Path, workers: int, controllers=CONTROLLERS, seeds=SEEDS, sch
     # the flight controller's defaults: the best of (c) once it has every seed, else of (a)
     shipped = "c" if "c" in protocols and tuple(seeds_by["c"]) == tuple(seeds) else "a"
     (out / "gains").mkdir(exist_ok=True)
+    r["shipped"] = {}
     for c in controllers:
         (out / "gains" / f"{c}.yaml").write_text(default_gains(out, c, seeds_by[shipped], shipped))
+        s, passed_over = ((best_seed(out, c, seeds), []) if shipped == "a" else
+                          shipped_seed(out, c, seeds_by[shipped], shipped))
+        r["shipped"][c] = {"protocol": shipped, "seed": s, "passed_over": [list(p) for p in passed_over]}
     (out / "results.md").write_text(text)
     timing_path = out / "timing.json"
     done = json.loads(timing_path.read_text()) if timing_path.exists() else {}
