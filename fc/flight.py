@@ -143,13 +143,29 @@ class Flight:
                                            False)
             else:   # a non-finite input: the readable path reports the fault
                 self._step_plain(s, t, self.last_ref, self.memory)
+                self._carry(self._memory)
         else:
             ref, self.seq, self.kind = self.plan.reference(tau)
             self._ref = ref
             self._step_plain(s, t, ref, self._memory)
         if self.outcome is not None:
-            self.controls = (0.0, 0.0, 0.0, 0.0)
+            self._stop_rotors()
         return self.controls
+
+    def _stop_rotors(self) -> None:
+        self.controls = (0.0, 0.0, 0.0, 0.0)
+        if self._compiled:
+            self._inp[kernel.LAST:kernel.LAST + 4] = self.controls
+
+    def _carry(self, memory: Memory) -> None:
+        """What the compiled period carries, from a step of the readable path: commands and memory."""
+        inp = self._inp
+        inp[kernel.LAST:kernel.LAST + 4] = self.controls
+        inp[kernel.FVALID] = memory.filt is not None
+        inp[kernel.FILT:kernel.FILT + 4] = memory.filt or (0.0,) * 4
+        law = memory.law
+        inp[kernel.LMEM:kernel.LMEM + 8] = (law if law is not None and None not in law else
+                                            NONE_FILTER if self.controller.name == "pid" else (0.0,) * 8)
 
     @property
     def memory(self) -> Memory:
@@ -201,7 +217,7 @@ class Flight:
     def abort(self, outcome: Outcome) -> None:
         if self.outcome is None:
             self.outcome = outcome
-        self.controls = (0.0, 0.0, 0.0, 0.0)
+        self._stop_rotors()
 
     def log_array(self):
         """The log rows as one float64 array (rows × flightlog.COLUMNS), a copy."""
