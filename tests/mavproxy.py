@@ -32,22 +32,19 @@ def _stop(proc: subprocess.Popen, timeout_s: float, drain: bool) -> str:
     return out if drain else ""
 
 
-def _type(proc: subprocess.Popen, commands) -> None:
-    for pause, line in commands:
-        time.sleep(pause)
-        proc.stdin.write(line + "\n")
-        proc.stdin.flush()
+ONLINE = r"online system \d+"   # what MAVProxy prints once it has heard the vehicle's HEARTBEAT
 
 
 def session(port: int, commands: list[tuple[float, str]], cwd, modules: str = MODULES, seconds: float = 40.0,
             master: str | None = None) -> str:
-    """MAVProxy's output after typing ``commands`` ((pause s, line) each) at its prompt.
-    It listens on ``udpin:127.0.0.1:PORT`` (or ``master``), writes its logs in ``cwd``."""
-    proc = _start(port, cwd, modules, master)
-    try:
-        _type(proc, commands)
-    finally:
-        return _stop(proc, seconds, drain=True)
+    """MAVProxy's output after typing ``commands`` ((pause s, or a regular expression to wait
+    for as in timed_session; line) each) at its prompt.
+    It listens on ``udpin:127.0.0.1:PORT`` (or ``master``), writes its logs in ``cwd``. The
+    first pause counts from MAVProxy's "online system" (it has heard the vehicle: a command
+    typed before goes nowhere; it takes seconds to start, more on a loaded machine), or from
+    ``seconds`` after its start if it never prints it."""
+    lines = timed_session(port, commands, cwd, modules, master, ready=ONLINE, ready_s=seconds)
+    return "\n".join(text for _, text in lines) + "\n"
 
 
 def timed_lines(port: int, until: str, cwd, modules: str = MODULES, timeout_s: float = 30.0,
@@ -77,10 +74,12 @@ def timed_lines(port: int, until: str, cwd, modules: str = MODULES, timeout_s: f
 
 
 def timed_session(port: int, commands: list[tuple[float | str, str]], cwd, modules: str = MODULES,
-                  master: str | None = None, wait_s: float = 120.0) -> list[tuple[float, str]]:
+                  master: str | None = None, wait_s: float = 120.0, ready: str | None = None,
+                  ready_s: float = 40.0) -> list[tuple[float, str]]:
     """As ``session``, but [(monotonic s when printed, line)]: MAVProxy's output read as it
     comes (unbuffered). A command's pause may instead be a regular expression: the line is
-    typed once MAVProxy has printed a line matching it (AssertionError after ``wait_s``)."""
+    typed once MAVProxy has printed a line matching it (AssertionError after ``wait_s``).
+    ``ready``: a regular expression to wait for (at most ``ready_s``) before the first pause."""
     proc = _start(port, cwd, modules, master, unbuffered=True)
     lines: list[tuple[float, str]] = []
 
@@ -90,6 +89,9 @@ def timed_session(port: int, commands: list[tuple[float | str, str]], cwd, modul
     reader = threading.Thread(target=read, daemon=True)
     reader.start()
     try:
+        end = time.monotonic() + ready_s
+        while ready and time.monotonic() < end and not any(re.search(ready, text) for _, text in list(lines)):
+            time.sleep(0.05)
         for pause, line in commands:
             if isinstance(pause, str):
                 end = time.monotonic() + wait_s

@@ -46,7 +46,7 @@ def watch(telemetry, action, mission):
 
 def test_mavproxy_sees_no_fence_and_a_gps_fix(tmp_path, instance):
     with pair(instance, tmp_path):
-        out = mavproxy.session(14550 + 10 * instance, [(6.0, "status GPS_RAW_INT"), (1.0, "")], tmp_path,
+        out = mavproxy.session(14550 + 10 * instance, [(3.0, "status GPS_RAW_INT"), (1.0, "")], tmp_path,
                                modules=mavproxy.MODULES + ",fence")
     assert "fence breach" not in out and "Unloading module fence" in out, out     # the module was there
     assert "fix_type : 3" in out and "satellites_visible : 10" in out, out

@@ -39,7 +39,7 @@ def outcome(log_dir, instance: int) -> str:
 def test_mavproxy_wp_load_uploads_the_exported_waypoints_file(tmp_path, instance):
     gcs("export", str(FIGURE8), "--format", "waypoints", "-o", str(tmp_path / "f8.waypoints"))
     with pair(instance, tmp_path / "logs", connect=False):
-        out = session(gcs_port(instance), [(6.0, f"wp load {tmp_path / 'f8.waypoints'}"), (4.0, "")], tmp_path,
+        out = session(gcs_port(instance), [(1.0, f"wp load {tmp_path / 'f8.waypoints'}"), (4.0, "")], tmp_path,
                       modules=MODULES)
         link = Link(f"udpin:127.0.0.1:{gcs_port(instance)}", timeout_s=20)
         try:
@@ -59,9 +59,10 @@ def test_mavproxy_shows_and_sets_a_parameter_arms_and_long_mission_start_flies_t
     port = gcs_port(instance)
     with pair(instance, tmp_path / "logs", connect=False):
         gcs("upload", str(FIGURE8), "--connect", f"udpin:127.0.0.1:{port}")
-        out = session(port, [(6.0, "param show MIS_CRUISE_SPD"), (1.0, "param set MIS_CRUISE_SPD 1.5"),
-                             (1.0, "param show MIS_CRUISE_SPD"), (1.0, "arm throttle"), (2.0, "long MISSION_START"),
-                             (4.0, "")], tmp_path, modules=MODULES)
+        out = session(port, [(r"Received \d+ parameters", "param show MIS_CRUISE_SPD"),
+                             (1.0, "param set MIS_CRUISE_SPD 1.5"), (1.0, "param show MIS_CRUISE_SPD"),
+                             (1.0, "arm throttle"), (2.0, "long MISSION_START"), (LANDED, "")], tmp_path,
+                      modules=MODULES)
         link = Link(f"udpin:127.0.0.1:{port}", timeout_s=20)
         try:
             cruise = link.params()["MIS_CRUISE_SPD"]
@@ -79,7 +80,7 @@ def test_mavproxy_do_set_mode_1_4_4_then_arm_starts_the_mission(tmp_path, instan
     port = gcs_port(instance)
     with pair(instance, tmp_path / "logs", connect=False):
         gcs("upload", str(FIGURE8), "--connect", f"udpin:127.0.0.1:{port}")
-        out = session(port, [(6.0, "long DO_SET_MODE 1 4 4"), (2.0, "arm throttle"), (4.0, "")], tmp_path,
+        out = session(port, [(1.0, "long DO_SET_MODE 1 4 4"), (2.0, "arm throttle"), (LANDED, "")], tmp_path,
                       modules=MODULES)
     assert "Got COMMAND_ACK: DO_SET_MODE: ACCEPTED" in out and "Mode MISSION" in out, out
     assert out.index("Mode MISSION") < out.index("AP: flight 1 started: smc, mission") < out.index(LANDED)
@@ -90,9 +91,9 @@ def test_mavproxy_do_set_mode_1_4_4_then_arm_starts_the_mission(tmp_path, instan
 def test_mavproxy_mode_by_name_fails_for_a_px4_vehicle_and_sends_nothing(mode, tmp_path, instance):
     port = gcs_port(instance)
     with pair(instance, tmp_path / "logs", connect=False):
-        # typed twice: MAVProxy knows the vehicle is PX4 only once it has its HEARTBEAT (it
-        # starts in seconds, slower on a loaded machine); before that it says "Unknown mode"
-        out = session(port, [(6.0, f"mode {mode}"), (4.0, f"mode {mode}"), (2.0, "")], tmp_path, modules=MODULES)
+        # MAVProxy knows the vehicle is PX4 only once it has its HEARTBEAT (before that it says
+        # "Unknown mode"): session types after "online system"; typed twice all the same
+        out = session(port, [(1.0, f"mode {mode}"), (4.0, f"mode {mode}"), (2.0, "")], tmp_path, modules=MODULES)
     assert f"ERROR in command ['{mode}']: required argument is not a float" in out, out
     assert "DO_SET_MODE" not in out          # no COMMAND_ACK: nothing reached the FC
 

@@ -59,7 +59,7 @@ def test_mavproxy_commands_a_signed_launch_only_with_signing_key_and_gcs_upload_
         assert unsigned.returncode == 1 and "MISSION_ACK: MAV_MISSION_DENIED" in unsigned.stdout, unsigned
         signed = gcs("upload", FIGURE8, "--connect", url, "--signing-key", key)
         assert signed.returncode == 0 and "MISSION_ACK: MAV_MISSION_ACCEPTED (67 items)" in signed.stdout, signed
-        out = mavproxy.session(gcs_port(instance), [(6.0, "arm throttle"), (3.0, f"signing key {PASSPHRASE}"),
+        out = mavproxy.session(gcs_port(instance), [(1.0, "arm throttle"), (3.0, f"signing key {PASSPHRASE}"),
                                             (1.0, "arm throttle"), (3.0, "disarm"), (3.0, "")], tmp_path)
     finally:
         launch.send_signal(signal.SIGINT)
