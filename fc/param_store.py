@@ -23,7 +23,8 @@ TYPE_NAMES = {t: e.name.removeprefix("MAV_PARAM_TYPE_") for t, e in mav.enums["M
 class ParamStore:
     def __init__(self, controller: str, gains_path: str | Path | None = None):
         self.values: dict[str, float] = {p.name: f32(p.default) for p in PARAMS if p.section in (None, OUTER_LOOP)}
-        for name in CONTROLLERS:
+        # every law's gains; the outer loop (POS_*, one set as in PX4) from ``controller``'s file, read last
+        for name in sorted(CONTROLLERS, key=lambda n: n == controller):
             path = gains_path if (name == controller and gains_path) else GAINS_DIR / f"{name}.yaml"
             self.values.update({k: f32(v) for k, v in
                                 gains_file_to_params(name, load_yaml_mapping(path), str(path)).items()})

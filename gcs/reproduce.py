@@ -284,11 +284,19 @@ def _scenario_flight(out: Path, mission, controller: str, seed: int, protocol: s
     return json.loads((d / "summary.json").read_text())
 
 
+def ship_checks(gains: dict) -> list:
+    """[(slug, gains flown, scenario)] a seed's gains must complete to be shipped: every
+    scenario of STUDY_SCENARIOS, and the nominal figure-8 with the analytic references
+    (POS_REF_MODE 1, which a user may switch to with the same gains)."""
+    return ([(slug, gains, (slug, label, dist)) for slug, label, dist in STUDY_SCENARIOS]
+            + [("analytic", {**gains, "POS_REF_MODE": 1}, ("nominal", "nominal, analytic references", {}))])
+
+
 def shipped_seed(out: Path, controller: str, seeds, protocol: str) -> tuple[int, list]:
     """(seed, passed over) of the gains the flight controller ships from ``protocol``: the
-    lowest fitness among the seeds whose best gains complete every scenario of STUDY_SCENARIOS
-    (none of the shipped gains may diverge under a disturbance), and the [(seed, [scenario
-    slugs not completed])] of the better seeds passed over for it. The best seed's flights are
+    lowest fitness among the seeds whose best gains complete every check of ship_checks
+    (none of the shipped gains may diverge under a disturbance, nor with the analytic
+    references), and the [(seed, [check slugs not completed])] of the better seeds passed over for it. The best seed's flights are
     the study's (out/study/<protocol>/<law>-<slug>); another seed's are flown into
     out/study/<protocol>/candidates/. If no seed completes them all, the best seed."""
     mission = missionfile.load_named(MISSION)
@@ -297,11 +305,11 @@ def shipped_seed(out: Path, controller: str, seeds, protocol: str) -> tuple[int,
     for s in sorted(seeds, key=lambda s: (campaign_result(out, controller, s, protocol)["best_fitness"], s)):
         gains = _study_gains(out, controller, s, protocol)
         failed = []
-        for scenario in STUDY_SCENARIOS:
-            d = out / "study" / protocol / (f"{controller}-{scenario[0]}" if s == best else
-                                            f"candidates/{controller}-seed{s}-{scenario[0]}")
-            if not _scenario_flight(out, mission, controller, s, protocol, gains, scenario, d)["completed"]:
-                failed.append(scenario[0])
+        for slug, flown_gains, scenario in ship_checks(gains):
+            d = out / "study" / protocol / (f"{controller}-{slug}" if s == best else
+                                            f"candidates/{controller}-seed{s}-{slug}")
+            if not _scenario_flight(out, mission, controller, s, protocol, flown_gains, scenario, d)["completed"]:
+                failed.append(slug)
         if not failed:
             return s, passed_over
         passed_over.append((s, failed))
@@ -522,9 +530,9 @@ def default_gains(out: Path, controller: str, seeds, protocol: str = "a") -> str
     specs = {p.key: p for p in section_params(controller)}
     outer = {p.key: p for p in section_params(OUTER_LOOP)}
     what = "the paper's protocol (a)" if protocol == "a" else f"protocol {protocol}: {PROTOCOL_TEXT[protocol]}"
-    which = "the best" if protocol == "a" else "the best that completes every robustness scenario"
-    lines = [f"# {controller}: PSO-tuned by `python -m gcs reproduce`, {what}: {which} of seeds "
-             f"{', '.join(map(str, seeds))} (seed {s}, fitness {fit:.6f} on the figure-8);"]
+    which = "" if protocol == "a" else " whose gains complete every robustness scenario"
+    lines = [f"# {controller}: PSO-tuned by `python -m gcs reproduce`, {what}: the best of seeds "
+             f"{', '.join(map(str, seeds))}{which} (seed {s}, fitness {fit:.6f} on the figure-8);"]
     lines += [f"# passed over: seed {p} (fitness {campaign_result(out, controller, p, protocol)['best_fitness']:.6f}"
               f", did not complete: {', '.join(failed)});" for p, failed in passed_over]
     lines += [f"# results/{d.parent.name}/{controller}-seed{s}/. Bounds and their reasons: gcs/bounds/."]

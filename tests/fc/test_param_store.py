@@ -166,3 +166,17 @@ def test_autopilot_version_says_params_are_encoded_bytewise_not_by_c_cast():
     caps = p.tele.builders[mav.MAVLINK_MSG_ID_AUTOPILOT_VERSION]().capabilities
     assert caps & mav.MAV_PROTOCOL_CAPABILITY_PARAM_ENCODE_BYTEWISE
     assert not caps & mav.MAV_PROTOCOL_CAPABILITY_PARAM_ENCODE_C_CAST
+
+
+@pytest.mark.parametrize("controller", CONTROLLERS)
+def test_the_outer_loop_comes_from_the_flown_laws_own_gains_file(controller, tmp_path):
+    """Each law's gains file has its own outer_loop (the study tunes it with the law); the FC
+    flying ``controller`` takes its POS_* from that file, whichever law's file is read last."""
+    from fc.control.gains import GAINS_DIR
+
+    text = (GAINS_DIR / f"{controller}.yaml").read_text()
+    own = tmp_path / f"{controller}.yaml"
+    own.write_text(text.replace("  kp: 2.0", "  kp: 7.5", 1))
+    assert "kp: 7.5" in own.read_text()
+    store = ParamStore(controller, gains_path=own)
+    assert store.values["POS_KP"] == 7.5 and store.values["CTRL_TYPE"] == CONTROLLERS.index(controller)
