@@ -11,6 +11,7 @@ lags: the command filter's lag (2/ω) is gone from it.
 from __future__ import annotations
 
 import dataclasses
+import json
 import math
 
 import numpy as np
@@ -32,7 +33,7 @@ from quadlib import flightlog
 from quadlib.params import REF_ANALYTIC, REF_FILTER
 from quadlib.vehicle import load_vehicle
 from tests.fc.test_compiled_step import assert_same, random_case, random_gains
-from tests.paths import FIGURE8
+from tests.paths import FIGURE8, RESULTS
 
 VEHICLE = load_vehicle()
 MODEL = ControlModel.from_params(VEHICLE)
@@ -161,10 +162,10 @@ def test_a_non_finite_jerk_is_a_reference_fault_in_both_paths():
 
 # -- the figure-8 in closed loop -------------------------------------------------------------
 
-def fly(law, mode):
-    """The figure-8 mission in-process with POS_REF_MODE = mode: (fc.flight.Flight, log array,
-    per-step (φd, φ̇d, θd, θ̇d) the inner loop was given)."""
-    store = ParamStore(law)
+def fly(law, mode, gains_path=None):
+    """The figure-8 mission in-process with POS_REF_MODE = mode, the shipped gains or those of
+    ``gains_path``: (fc.flight.Flight, log array, per-step (φd, φ̇d, θd, θ̇d) the inner loop was given)."""
+    store = ParamStore(law, gains_path)
     assert store.set("POS_REF_MODE", mode) is None
     mission = missionfile.load(FIGURE8)
     tracked = []
@@ -185,6 +186,15 @@ def flights():
     return {(law, mode): fly(law, mode) for law in LAWS for mode in (REF_FILTER, REF_ANALYTIC)}
 
 
+@pytest.fixture(scope="module")
+def paper_flights():
+    """As ``flights`` with the paper's protocol's best gains (results/campaigns/: eq 42's kp 2,
+    kd 1 and the 30 rad/s filter whose lag the analytic references remove)."""
+    best = json.loads((RESULTS / "results.json").read_text())["best_seed"]
+    return {(law, mode): fly(law, mode, RESULTS / "campaigns" / f"{law}-seed{best[law]}" / "best.yaml")
+            for law in LAWS for mode in (REF_FILTER, REF_ANALYTIC)}
+
+
 def lag_s(a, b, dt, max_lag=60):
     """How long b lags a, s: the peak of their cross-correlation, refined by a parabola."""
     a, b = a - a.mean(), b - b.mean()
@@ -198,7 +208,7 @@ def lag_s(a, b, dt, max_lag=60):
 
 
 @pytest.mark.parametrize("law", LAWS)
-def test_the_figure8_completes_in_mode_1_with_the_shipped_gains(law, flights, record_property):
+def test_the_figure8_completes_in_mode_1_with_the_shipped_gains(law, flights, paper_flights, record_property):
     C = flightlog.COL
     for mode in (REF_FILTER, REF_ANALYTIC):
         f, data, tracked = flights[law, mode]
@@ -211,13 +221,14 @@ def test_the_figure8_completes_in_mode_1_with_the_shipped_gains(law, flights, re
               f"y {s['per_axis']['y']['iae']:.4f}, z {s['per_axis']['z']['iae']:.4f}), "
               f"phi - phid rms {phi_rms:.5f} rad, theta - thetad rms {theta_rms:.5f} rad")
     if law != "pid":
-        # the lag was what the position loop tracked with: without it the 8 is flown closer
-        assert flights[law, REF_ANALYTIC][1].shape[0] > 7000
-        assert (flights[law, REF_ANALYTIC][0].summary()["iae"] < 0.5 * flights[law, REF_FILTER][0].summary()["iae"])
+        # the 30 rad/s filter's lag was what the position loop tracked with: without it the 8 is flown closer
+        assert paper_flights[law, REF_ANALYTIC][1].shape[0] > 7000
+        assert (paper_flights[law, REF_ANALYTIC][0].summary()["iae"]
+                < 0.5 * paper_flights[law, REF_FILTER][0].summary()["iae"])
 
 
 @pytest.mark.parametrize("law", ["backstepping", "smc"])
-def test_the_analytic_phid_leads_the_filtered_one_by_about_the_filters_lag(law, flights):
+def test_the_analytic_phid_leads_the_filtered_one_by_about_the_filters_lag(law, paper_flights):
     # GIVEN both flights' tracked (φd, θd) over the 8 (6 s to 22 s, past the takeoff, before
     # the landing) THEN the filtered φd lags the analytic one by 0.6 to 1.1 times 2/ω (a
     # critically damped filter's low-frequency delay). Less than the full 2/ω: in mode 0 the
@@ -225,8 +236,8 @@ def test_the_analytic_phid_leads_the_filtered_one_by_about_the_filters_lag(law, 
     # the analytic φd, θd lag the reference's own feed-forward tilt (−ÿd/g, ẍd/g at ψ = 0)
     # by less than a control period, the filtered by at least half that 0.6 · 2/ω on φ.
     C = flightlog.COL
-    w = ParamStore(law).values["POS_FILT_W"]
-    (_, d0, f0), (_, d1, f1) = flights[law, REF_FILTER], flights[law, REF_ANALYTIC]
+    w = paper_flights[law, REF_FILTER][0].controller.gains.outer_loop.omega_f   # the 30 rad/s filter
+    (_, d0, f0), (_, d1, f1) = paper_flights[law, REF_FILTER], paper_flights[law, REF_ANALYTIC]
     dt = float(d0[1, 0] - d0[0, 0])
     n = min(len(d0), len(d1))
     sel = (d0[:n, 0] > 6.0) & (d0[:n, 0] < 22.0)
