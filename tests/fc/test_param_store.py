@@ -174,9 +174,11 @@ def test_the_outer_loop_comes_from_the_flown_laws_own_gains_file(controller, tmp
     flying ``controller`` takes its POS_* from that file, whichever law's file is read last."""
     from fc.control.gains import GAINS_DIR
 
+    import re
+
     text = (GAINS_DIR / f"{controller}.yaml").read_text()
     own = tmp_path / f"{controller}.yaml"
-    own.write_text(text.replace("  kp: 2.0", "  kp: 7.5", 1))
-    assert "kp: 7.5" in own.read_text()
+    own.write_text(re.sub(r"(?m)^  kp: [^ ]+", "  kp: 7.5", text, count=1))
+    assert "\n  kp: 7.5 " in own.read_text()
     store = ParamStore(controller, gains_path=own)
     assert store.values["POS_KP"] == 7.5 and store.values["CTRL_TYPE"] == CONTROLLERS.index(controller)
