@@ -50,10 +50,42 @@ def test_mean_and_std_are_those_of_the_committed_best_flights(res):
 
 @pytest.mark.parametrize("controller", CONTROLLERS)
 def test_flight_controller_defaults_are_the_best_campaigns_gains(res, controller):
+    """fc/gains still holds (a)'s best (README: why (c)'s are not shipped yet)."""
     seed = res["best_seed"][controller]
     best = load_yaml_mapping(RESULTS / "campaigns" / f"{controller}-seed{seed}" / "best.yaml")
     default = load_yaml_mapping(ROOT / "fc" / "gains" / f"{controller}.yaml")
     assert default == {k: v for k, v in best.items() if k != "controller"}
+
+
+@pytest.mark.parametrize("controller", CONTROLLERS)
+def test_the_shipped_seed_is_the_best_whose_gains_complete_every_scenario(res, controller):
+    """Read from the committed flights: the seed results/gains/ holds completed all six
+    scenarios and the analytic-reference flight, and every seed of lower fitness failed at
+    least one of them, as its summary says."""
+    shipped = res["shipped"][controller]
+    if shipped["protocol"] == "a":
+        assert shipped["seed"] == res["best_seed"][controller]
+        return
+    p = shipped["protocol"]
+    seeds = sorted(res["study"]["protocols"][p]["seeds"],
+                   key=lambda s: (json.loads((RESULTS / f"campaigns-{p}" / f"{controller}-seed{s}" / "result.json")
+                                             .read_text())["best_fitness"], s))
+    best = seeds[0]
+    for s in seeds[:seeds.index(shipped["seed"]) + 1]:
+        gains = json.loads((RESULTS / f"campaigns-{p}" / f"{controller}-seed{s}" / "best" / "summary.json")
+                           .read_text())["gains"]
+        completed = []
+        slugs = [slug for slug, _, _ in reproduce.STUDY_SCENARIOS] + ["analytic"]
+        for slug in slugs:
+            d = RESULTS / "study" / p / (f"{controller}-{slug}" if s == best else f"candidates/{controller}-seed{s}-{slug}")
+            flown = json.loads((d / "summary.json").read_text())
+            want = {**gains, "POS_REF_MODE": 1.0 if slug == "analytic" else 0.0}
+            assert all(flown["gains"][k] == v for k, v in want.items()), d   # flown with that seed's gains
+            completed.append(flown["completed"])
+        assert all(completed) == (s == shipped["seed"]), (s, completed)
+        if s != shipped["seed"]:
+            assert [slug for slug, ok in zip(slugs, completed) if not ok] == \
+                next(f for q, f in shipped["passed_over"] if q == s)
 
 
 def test_robustness_vehicles_load_with_their_disturbances(tmp_path):

@@ -1,0 +1,16 @@
+# best of 500 trials, total IAE with tilt ≤ 0.5, tilt_rate ≤ 3, saturation ≤ 0 0.61953046065247142
+controller: backstepping
+alpha1: 12.546319007873535
+alpha2: 11.40922737121582
+alpha3: 13.432887077331543
+alpha4: 1.471935510635376
+alpha5: 1.3057036399841309
+alpha6: 0.10003659129142761
+alpha7: 15.0463285446167
+alpha8: 8.338189125061035
+outer_loop:
+  kp: 42.685150146484375
+  kd: 17.7568359375
+  omega_f: 17.124767303466797
+  tilt_max: 0.5
+  ref_mode: 0.0
