@@ -230,32 +230,29 @@ def results(out: Path, controllers=CONTROLLERS, seeds=SEEDS) -> dict:
 STUDY_SCENARIOS = (*SCENARIOS, COMBINED)
 
 
+def _by_fitness(out: Path, controller: str, seeds, protocol: str) -> list:
+    """``seeds`` from the campaign that reached the lowest fitness up (the lowest seed on a tie)."""
+    return sorted(seeds, key=lambda s: (campaign_result(out, controller, s, protocol)["best_fitness"], s))
+
+
 def study_best_seed(out: Path, controller: str, seeds, protocol: str) -> int:
     """The seed whose campaign reached the lowest fitness (the lowest seed on a tie)."""
-    return min(seeds, key=lambda s: (campaign_result(out, controller, s, protocol)["best_fitness"], s))
+    return _by_fitness(out, controller, seeds, protocol)[0]
 
 
 def study_flights(out: Path, controllers, seeds, protocol: str) -> dict:
     """{(controller, slug): summary} of each law's best gains under ``protocol`` flown on every
-    scenario of STUDY_SCENARIOS (two real processes per flight; the summary holds the flight's
-    metrics). Flights already made with these gains are kept; one of other gains (an added seed
-    made another campaign the best) is flown again."""
+    check of ship_checks (the scenarios of STUDY_SCENARIOS and the analytic references; two real
+    processes per flight; the summary holds the flight's metrics). Flights already made with
+    these gains are kept; one of other gains (an added seed made another campaign the best) is
+    flown again."""
     mission = missionfile.load_named(MISSION)
     flights = {}
     for c in controllers:
         s = study_best_seed(out, c, seeds, protocol)
-        gains = _study_gains(out, c, s, protocol)
-        for slug, label, dist in STUDY_SCENARIOS:
-            flights[(c, slug)] = _scenario_flight(out, mission, c, s, protocol, gains, (slug, label, dist),
+        for slug, gains, scenario in ship_checks(_study_gains(out, c, s, protocol)):
+            flights[(c, slug)] = _scenario_flight(out, mission, c, s, protocol, gains, scenario,
                                                   out / "study" / protocol / f"{c}-{slug}", figures=slug == "nominal")
-        d = out / "study" / protocol / f"{c}-analytic"
-        if not _flown_with(d, {**gains, "POS_REF_MODE": 1.0}):   # the same gains, POS_REF_MODE 1 for the filter
-            say(f"[study {protocol}] {c} (seed {s} gains): nominal, analytic references")
-            summary, data = flying.fly_on_new_pair(mission, c, {**gains, "POS_REF_MODE": 1}, d / "fc-logs", 0.0)
-            summary["metrics"] = flightlog.flight_metrics(data)
-            flying.write_summary(d, summary)
-            shutil.rmtree(d / "fc-logs", ignore_errors=True)
-        flights[(c, "analytic")] = json.loads((d / "summary.json").read_text())
     return flights
 
 
@@ -296,13 +293,15 @@ def shipped_seed(out: Path, controller: str, seeds, protocol: str) -> tuple[int,
     """(seed, passed over) of the gains the flight controller ships from ``protocol``: the
     lowest fitness among the seeds whose best gains complete every check of ship_checks
     (none of the shipped gains may diverge under a disturbance, nor with the analytic
-    references), and the [(seed, [check slugs not completed])] of the better seeds passed over for it. The best seed's flights are
-    the study's (out/study/<protocol>/<law>-<slug>); another seed's are flown into
-    out/study/<protocol>/candidates/. If no seed completes them all, the best seed."""
+    references), and the [(seed, [check slugs not completed])] of the better seeds passed over
+    for it. The best seed's flights are the study's (out/study/<protocol>/<law>-<slug>); another
+    seed's are flown into out/study/<protocol>/candidates/. If no seed completes them all, the
+    best seed."""
     mission = missionfile.load_named(MISSION)
-    best = study_best_seed(out, controller, seeds, protocol)
+    ranked = _by_fitness(out, controller, seeds, protocol)
+    best = ranked[0]
     passed_over = []
-    for s in sorted(seeds, key=lambda s: (campaign_result(out, controller, s, protocol)["best_fitness"], s)):
+    for s in ranked:
         gains = _study_gains(out, controller, s, protocol)
         failed = []
         for slug, flown_gains, scenario in ship_checks(gains):
@@ -339,7 +338,7 @@ def _on_space_bounds(out: Path, controller: str, seeds, protocol: str) -> dict:
     space = protocol_setup(out, controller, protocol)[0]
     counts = {}
     for s in seeds:
-        gains = json.loads((campaign_dir(out, controller, s, protocol) / "best" / "summary.json").read_text())["gains"]
+        gains = _study_gains(out, controller, s, protocol)
         for name, lo, hi in zip(space.names, space.lower, space.upper):
             side = "lower" if gains[name] == f32(lo) else "upper" if gains[name] == f32(hi) else None
             if side:
@@ -516,14 +515,17 @@ def figures(out: Path, r: dict, seeds=SEEDS) -> list[Path]:
     return paths
 
 
-def default_gains(out: Path, controller: str, seeds, protocol: str = "a") -> str:
-    """fc/gains/<controller>.yaml text holding the best campaign's gains of ``protocol``, one
-    key per line with its unit (the float32 values flown, written exactly)."""
-    passed_over = []
-    if protocol == "a":
-        s = best_seed(out, controller, seeds)
-    else:
-        s, passed_over = shipped_seed(out, controller, seeds, protocol)
+def gains_choice(out: Path, controller: str, seeds, protocol: str) -> tuple[int, list]:
+    """(seed, passed over) whose gains fc/gains/ takes from ``protocol``: (a)'s best flight,
+    or a study protocol's shipped_seed."""
+    return (best_seed(out, controller, seeds), []) if protocol == "a" else shipped_seed(out, controller, seeds, protocol)
+
+
+def default_gains(out: Path, controller: str, seeds, protocol: str, choice: tuple[int, list]) -> str:
+    """fc/gains/<controller>.yaml text holding the gains of campaign ``choice`` (gains_choice's
+    (seed, passed over)) of ``protocol``, one key per line with its unit (the float32 values
+    flown, written exactly)."""
+    s, passed_over = choice
     d = campaign_dir(out, controller, s, protocol)
     best = load_yaml_mapping(d / "best.yaml")
     fit = campaign_result(out, controller, s, protocol)["best_fitness"]
@@ -582,9 +584,8 @@ def reproduce(out: Path, workers: int, controllers=CONTROLLERS, seeds=SEEDS, sch
     (out / "gains").mkdir(exist_ok=True)
     r["shipped"] = {}
     for c in controllers:
-        (out / "gains" / f"{c}.yaml").write_text(default_gains(out, c, seeds_by[shipped], shipped))
-        s, passed_over = ((best_seed(out, c, seeds), []) if shipped == "a" else
-                          shipped_seed(out, c, seeds_by[shipped], shipped))
+        s, passed_over = choice = gains_choice(out, c, seeds_by[shipped], shipped)
+        (out / "gains" / f"{c}.yaml").write_text(default_gains(out, c, seeds_by[shipped], shipped, choice))
         r["shipped"][c] = {"protocol": shipped, "seed": s, "passed_over": [list(p) for p in passed_over]}
     (out / "results.md").write_text(text)
     timing_path = out / "timing.json"
