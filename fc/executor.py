@@ -61,6 +61,9 @@ class Leg:
     end: tuple = ZERO                      # position at the end (for the next leg)
     fill: Callable | None = None           # (τ, buf, at) → seq, fn's values written to buf[at:at + 15]
 
+    def seq_at(self, tau: float) -> int:
+        return self.seq(tau) if callable(self.seq) else self.seq
+
 
 def _hold(point, duration, seq, kind="hold") -> Leg:
     p = tuple(point)
@@ -269,8 +272,8 @@ class Plan:
         """(reference, current mission item seq, leg kind) at time t."""
         leg, tau = self.locate(t)
         pos, vel, acc, jerk, snap = leg.fn(tau)
-        seq = leg.seq(tau) if callable(leg.seq) else leg.seq
-        return Reference(pos_m=pos, vel_m_s=vel, acc_m_s2=acc, jerk_m_s3=jerk, snap_m_s4=snap), seq, leg.kind
+        return (Reference(pos_m=pos, vel_m_s=vel, acc_m_s2=acc, jerk_m_s3=jerk, snap_m_s4=snap), leg.seq_at(tau),
+                leg.kind)
 
     def fill(self, t: float, buf, at: int) -> tuple[int, str]:
         """reference(t)'s position, velocity, acceleration, jerk and snap into buf[at:at + 15]
@@ -280,7 +283,7 @@ class Plan:
             return leg.fill(tau, buf, at), leg.kind
         pos, vel, acc, jerk, snap = leg.fn(tau)
         buf[at:at + 15] = (*pos, *vel, *acc, *jerk, *snap)
-        return (leg.seq(tau) if callable(leg.seq) else leg.seq), leg.kind
+        return leg.seq_at(tau), leg.kind
 
 
 def hold_plan(point) -> Plan:

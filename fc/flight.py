@@ -18,7 +18,7 @@ from fc import compiled_step as kernel
 from fc.control import Controller, Reference
 from fc.control.controller import Memory
 from fc.executor import Plan
-from fc.step import NONE_FILTER, Compiled, control_step_plain
+from fc.step import Compiled, control_step_plain, memory_from, memory_values
 from quadlib import flightlog
 from quadlib.simlink import VehicleSample
 
@@ -89,10 +89,9 @@ class Flight:
             c = controller.compiled
             if c is None:
                 c = controller.compiled = Compiled(controller)
-            self._k, self._out = c.k, c.out
+            self._k, self._out, self._pid = c.k, c.out, c.pid
             self._inp = np.zeros(kernel.N_IN)
-            if c.pid:
-                self._inp[kernel.LMEM:kernel.LMEM + 8] = NONE_FILTER
+            self._carry(self._memory)
         self.airborne = False
         self.liftoff_z = 0.0      # altitude at the last lift-off, and the most risen above it since
         self.risen_m = 0.0
@@ -159,24 +158,17 @@ class Flight:
 
     def _carry(self, memory: Memory) -> None:
         """What the compiled period carries, from a step of the readable path: commands and memory."""
-        inp = self._inp
-        inp[kernel.LAST:kernel.LAST + 4] = self.controls
-        inp[kernel.FVALID] = memory.filt is not None
-        inp[kernel.FILT:kernel.FILT + 4] = memory.filt or (0.0,) * 4
-        law = memory.law
-        inp[kernel.LMEM:kernel.LMEM + 8] = (law if law is not None and None not in law else
-                                            NONE_FILTER if self.controller.name == "pid" else (0.0,) * 8)
+        self._inp[kernel.LAST:kernel.LAST + 4] = self.controls
+        self._inp[kernel.FVALID:kernel.N_IN] = memory_values(memory, self._pid)
 
     @property
     def memory(self) -> Memory:
         """The controller's memory for the next step, as the readable path holds it."""
         if not self._compiled:
             return self._memory
-        inp = self._inp
-        if inp[kernel.FVALID] == 0.0:
+        if self._inp[kernel.FVALID] == 0.0:
             return self.controller.initial_memory()
-        law = tuple(inp[kernel.LMEM:kernel.LMEM + 8].tolist()) if self.controller.name == "pid" else None
-        return Memory(tuple(inp[kernel.FILT:kernel.FILT + 4].tolist()), law)
+        return memory_from(self._inp.tolist(), kernel.FILT, kernel.LMEM, self._pid)
 
     def _step_plain(self, s, t, ref, memory) -> None:
         r = control_step_plain(self.controller, s, ref, memory, self.controls)

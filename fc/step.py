@@ -38,6 +38,19 @@ def control_step_plain(controller: Controller, sample: VehicleSample, ref: Refer
     return StepResult(controls=controls, output=out, state=state)
 
 
+def memory_values(memory: Memory, pid: bool) -> tuple:
+    """``memory`` as the compiled step reads it (inp[FVALID:N_IN]): the filter's valid flag, the
+    filter, the law's memory (the PID's; its first step's None as NaN; zeros for the others)."""
+    law = memory.law
+    return (memory.filt is not None, *(memory.filt or (0.0,) * 4),
+            *((NONE_FILTER if law is None or None in law else law) if pid else _ZEROS8))
+
+
+def memory_from(values: list, filt_at: int, law_at: int, pid: bool) -> Memory:
+    """The Memory whose filter and (PID's) law memory sit at ``filt_at`` and ``law_at`` of ``values``."""
+    return Memory(tuple(values[filt_at:filt_at + 4]), tuple(values[law_at:law_at + 8]) if pid else None)
+
+
 class Compiled:
     """The kernel's constants and buffers for one controller."""
 
@@ -55,17 +68,15 @@ def control_step(controller: Controller, sample: VehicleSample, ref: Reference, 
     c = controller.compiled
     if c is None:
         c = controller.compiled = Compiled(controller)
-    law = memory.law
     c.inp[:kernel.N_IN] = (*sample.pos_ned_m, *sample.vel_ned_m_s, *sample.q_ned_frd, *sample.rates_frd_rad_s,
                            *last_controls, *ref.pos_m, *ref.vel_m_s, *ref.acc_m_s2, *ref.jerk_m_s3,
                            *ref.snap_m_s4, ref.yaw_rad, ref.yaw_rate_rad_s, ref.yaw_acc_rad_s2,
-                           memory.filt is not None, *(memory.filt or (0.0,) * 4),
-                           *((NONE_FILTER if law is None or None in law else law) if c.pid else _ZEROS8))
+                           *memory_values(memory, c.pid))
     kernel.step(c.k, c.inp, c.out)
     o = c.out.tolist()
     if o[kernel.FAULT]:
         return control_step_plain(controller, sample, ref, memory, last_controls)
     state = State(x=tuple(o[kernel.X:kernel.X + 12]), Omega_rad_s=o[kernel.OMEGA])
-    mem = Memory(tuple(o[kernel.OFILT:kernel.OFILT + 4]), tuple(o[kernel.OLMEM:kernel.OLMEM + 8]) if c.pid else None)
+    mem = memory_from(o, kernel.OFILT, kernel.OLMEM, c.pid)
     out = ControlOutput(U=tuple(o[:4]), memory=mem)
     return StepResult(controls=tuple(o[kernel.CMD:kernel.CMD + 4]), output=out, state=state)
