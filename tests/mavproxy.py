@@ -88,18 +88,21 @@ def timed_session(port: int, commands: list[tuple[float | str, str]], cwd, modul
             lines.append((time.monotonic(), line.rstrip("\n")))
     reader = threading.Thread(target=read, daemon=True)
     reader.start()
-    try:
-        end = time.monotonic() + ready_s
-        while ready and time.monotonic() < end and not any(re.search(ready, text) for _, text in list(lines)):
+    def printed(pattern: str, within_s: float) -> bool:
+        end = time.monotonic() + within_s
+        while not any(re.search(pattern, text) for _, text in list(lines)):
+            if time.monotonic() > end:
+                return False
             time.sleep(0.05)
+        return True
+    try:
+        if ready:
+            printed(ready, ready_s)
         for pause, line in commands:
             if isinstance(pause, str):
-                end = time.monotonic() + wait_s
-                while not any(re.search(pause, text) for _, text in list(lines)):
-                    if time.monotonic() > end:
-                        raise AssertionError(f"MAVProxy printed no line matching {pause!r} within {wait_s} s:\n"
-                                             + "\n".join(text for _, text in lines))
-                    time.sleep(0.05)
+                if not printed(pause, wait_s):
+                    raise AssertionError(f"MAVProxy printed no line matching {pause!r} within {wait_s} s:\n"
+                                         + "\n".join(text for _, text in lines))
             else:
                 time.sleep(pause)
             proc.stdin.write(line + "\n")
