@@ -13,29 +13,37 @@ from fc.control.gains import GAINS_DIR, gains_from_params
 from fc.executor import Speeds
 from fc.flight import Limits
 from quadlib.config import load_yaml_mapping
-from quadlib.params import BY_NAME, CONTROLLERS, OUTER_LOOP, PARAMS, from_wire, gains_file_to_params, to_wire
+from quadlib.params import (BY_NAME, CONTROLLERS, OUTER_LOOP, PARAMS, from_wire, gains_file_to_params, section_params,
+                            to_wire)
 from quadlib.simlink import f32
 
 INDEX: dict[str, int] = {p.name: i for i, p in enumerate(PARAMS)}   # param_id → param_index
+OUTER_PARAMS = section_params(OUTER_LOOP)
 TYPE_NAMES = {t: e.name.removeprefix("MAV_PARAM_TYPE_") for t, e in mav.enums["MAV_PARAM_TYPE"].items()}
 
 
 class ParamStore:
     def __init__(self, controller: str, gains_path: str | Path | None = None):
         self.values: dict[str, float] = {p.name: f32(p.default) for p in PARAMS if p.section in (None, OUTER_LOOP)}
-        # every law's gains; the outer loop (POS_*, one set as in PX4) from ``controller``'s file, read last
-        for name in sorted(CONTROLLERS, key=lambda n: n == controller):
+        # every law's gains, and each law's own outer loop (its file's POS_*, tuned with it)
+        self.outer_loops: dict[str, dict[str, float]] = {}
+        for name in CONTROLLERS:
             path = gains_path if (name == controller and gains_path) else GAINS_DIR / f"{name}.yaml"
-            self.values.update({k: f32(v) for k, v in
-                                gains_file_to_params(name, load_yaml_mapping(path), str(path)).items()})
+            read = {k: f32(v) for k, v in gains_file_to_params(name, load_yaml_mapping(path), str(path)).items()}
+            self.outer_loops[name] = {p.name: read.get(p.name, f32(p.default)) for p in OUTER_PARAMS}
+            self.values.update({k: v for k, v in read.items() if k not in self.outer_loops[name]})
         self.values["CTRL_TYPE"] = float(CONTROLLERS.index(controller))
+        self.values.update(self.outer_loops[controller])   # POS_*: one set, as in PX4: the flown law's
 
     @property
     def names(self) -> list[str]:
         return [p.name for p in PARAMS]
 
     def set(self, name: str, value: float) -> str | None:
-        """Store ``value`` (as float32) or return why it is refused."""
+        """Store ``value`` (as float32) or return why it is refused. A CTRL_TYPE that changes
+        the law also loads the new law's own outer loop (POS_* from its gains file), so a
+        switch never flies one law with another's outer loop: set POS_* after CTRL_TYPE
+        (``changed_with`` names what the switch changed, for the protocol to announce)."""
         spec = BY_NAME.get(name)
         if spec is None:
             return f"unknown parameter {name!r}"
@@ -44,8 +52,16 @@ class ParamStore:
             reason = spec.check(f32(value))
         if reason:
             return reason
+        before = self.controller_name
         self.values[name] = f32(value)
+        if name == "CTRL_TYPE" and self.controller_name != before:
+            self.values.update(self.outer_loops[self.controller_name])
         return None
+
+    def changed_with(self, name: str, old: dict[str, float]) -> list[str]:
+        """The parameters other than ``name`` whose values differ from ``old`` (a copy of
+        ``values`` taken before a set)."""
+        return [n for n, v in self.values.items() if n != name and old.get(n) != v]
 
     @property
     def controller_name(self) -> str:
@@ -118,7 +134,15 @@ class ParamServer:
         if param_type != spec.type:
             reason = f"{name} is {TYPE_NAMES[spec.type]}, sent as {TYPE_NAMES.get(param_type, param_type)}"
         else:
+            old = dict(self.store.values)
             reason = self.store.set(name, from_wire(spec.type, carried))
         if reason:
             self.text(f"PARAM_SET refused: {reason}", mav.MAV_SEVERITY_WARNING)
         self._value(index)
+        if not reason:
+            followed = self.store.changed_with(name, old)
+            if followed:
+                self.text(f"{name} {self.store.controller_name}: its own outer loop, {' '.join(followed)} changed",
+                          mav.MAV_SEVERITY_INFO)
+            for other in followed:            # a GCS's cached copy stays true (PX4 sends PARAM_VALUE on any change)
+                self._value(INDEX[other])

@@ -129,7 +129,9 @@ def controller_params(controller: str) -> list[ParamSpec]:
 
 def gains_file_to_params(controller: str, mapping: dict, source: str) -> dict[str, float]:
     """{param name: value} from a gains-file mapping (the law's keys, and an optional
-    ``outer_loop:`` section of kp, kd); ConfigError naming a bad entry."""
+    ``outer_loop:`` section of kp, kd, …: a key it leaves out is its parameter's default, eq
+    42's reading, not what the FC's own files hold, so a campaign's best.yaml flies as it was
+    tuned); ConfigError naming a bad entry."""
     from quadlib.config import ConfigError, number
 
     mapping = dict(mapping)
@@ -149,6 +151,7 @@ def gains_file_to_params(controller: str, mapping: dict, source: str) -> dict[st
             if key not in entries:
                 if required:
                     raise ConfigError(f"{source}: {prefix}{key}: missing")
+                out[spec.name] = spec.default   # a file flies the same whatever fc/gains ships
                 continue
             v = number(source, prefix + key, entries[key], positive=spec.min > 0)
             reason = spec.check(v)

@@ -1,17 +1,20 @@
-# smc: PSO-tuned by `python -m gcs reproduce`: the best of seeds 0, 1, 2, 3, 4 (seed 3, total IAE 0.836542 on the figure-8);
-# results/campaigns/smc-seed3/. Bounds and their reasons: gcs/bounds/smc.yaml.
-K1: 13.170591354370117   # 1/s, sliding mode K1
-K2: 19.672006607055664   # 1/s, sliding mode K2
-K3: 2.3893673419952393   # 1/s, sliding mode K3
-K4: 10.0   # 1/s, sliding mode K4
-eps1: 0.10000000149011612   # rad/s (m/s for 4), sliding mode eps1
-eps2: 5.0   # rad/s (m/s for 4), sliding mode eps2
-eps3: 1.9072320461273193   # rad/s (m/s for 4), sliding mode eps3
-eps4: 0.05000000074505806   # rad/s (m/s for 4), sliding mode eps4
-sigma1: 0.788959801197052   # N (N·m for 3), sliding mode sigma1
-sigma2: 2.6695895195007324   # N (N·m for 3), sliding mode sigma2
-sigma3: 0.009999999776482582   # N (N·m for 3), sliding mode sigma3
-sigma4: 9.77245044708252   # N (N·m for 3), sliding mode sigma4
-outer_loop:   # shared outer loop (eq 41-42), not tuned by the paper's PSO
-  kp: 2.0   # 1/s²
-  kd: 1.0   # 1/s
+# smc: PSO-tuned by `python -m gcs reproduce`, protocol c: (b) with physical limits and robust fitness: the best of seeds 0, 1, 2, 3, 4 whose gains complete every robustness scenario (seed 1, fitness 101.001131 on the figure-8);
+# results/campaigns-c/smc-seed1/. Bounds and their reasons: gcs/bounds/.
+K1: 22.776409149169922   # 1/s, roll surface slope
+K2: 11.772180557250977   # 1/s, pitch surface slope
+K3: 0.35760968923568726   # 1/s, yaw surface slope
+K4: 31.351091384887695   # 1/s, altitude surface slope
+eps1: 2.5509040355682373   # rad/s, roll boundary layer
+eps2: 0.06385740637779236   # rad/s, pitch boundary layer
+eps3: 25.805660247802734   # rad/s, yaw boundary layer
+eps4: 0.018564606085419655   # m/s, altitude boundary layer
+sigma1: 5.176178455352783   # N, roll switching margin (on U2)
+sigma2: 0.04644041508436203   # N, pitch switching margin (on U3)
+sigma3: 0.033140409737825394   # N·m, yaw switching margin (on U4)
+sigma4: 1.277806043624878   # N, altitude switching margin (on U1)
+outer_loop:   # shared outer loop (eq 41-42), tuned with the law
+  kp: 49.43129348754883   # 1/s², outer loop position gain (eq 42 reading: 2)
+  kd: 17.292930603027344   # 1/s, outer loop velocity gain (eq 42 reading: 1)
+  omega_f: 19.15976333618164   # rad/s, natural frequency of the φd/θd command filter (lag 2/ω)
+  tilt_max: 0.5   # rad, clamp on the commanded |φd| and |θd|
+  ref_mode: 0.0   # enum, φ̇d, φ̈d, θ̇d, θ̈d: 0 command filter, 1 analytic (eq 41 differentiated)

@@ -10,6 +10,7 @@ from __future__ import annotations
 
 import json
 import math
+import re
 import socket
 import time
 from pathlib import Path
@@ -27,7 +28,8 @@ from tests.pairs import claimed, pair
 
 TRUE = load_vehicle()
 MODEL_MASS_KG = 0.78            # the FC's model: 1.2 x the true 0.65 kg
-P_Z = 16.0                      # the --gains file's altitude P (the shipped file has 20, and I_z = 0)
+P_Z = 16.0                      # the --gains file's altitude P, with I_z = 0 (the shipped file's differ)
+D_Z = 4.0                       # and a D that settles the hold (ζ = D / 2√(P m) = 0.62) well within it
 SYSID = 7
 HOME = (45.5, 7.25, 250.0)
 CONTROL_HZ = 100.0
@@ -48,8 +50,11 @@ def flown(tmp_path_factory):
     model = tmp / "model.yaml"
     model.write_text(DEFAULT_VEHICLE.read_text().replace("mass_kg: 0.65", f"mass_kg: {MODEL_MASS_KG}"))
     gains = tmp / "pid.yaml"
-    gains.write_text((GAINS_DIR / "pid.yaml").read_text().replace("P_z: 20.0", f"P_z: {P_Z}"))
-    assert f"P_z: {P_Z}" in gains.read_text() and "I_z: 0.0" in gains.read_text()
+    shipped = (GAINS_DIR / "pid.yaml").read_text()
+    for key, value in (("P_z", P_Z), ("I_z", 0.0), ("D_z", D_Z)):
+        shipped = re.sub(rf"(?m)^{key}: [^ ]+", f"{key}: {value}", shipped)
+    gains.write_text(shipped)
+    assert all(f"\n{key}: {value} " in shipped for key, value in (("P_z", P_Z), ("I_z", 0.0), ("D_z", D_Z)))
     out = socket.socket(socket.AF_INET, socket.SOCK_DGRAM)
     out.bind(("127.0.0.1", 0))
     out.settimeout(0.2)
@@ -113,8 +118,8 @@ def test_gains_and_vehicle_set_the_law_and_its_model_as_the_hover_offset_shows(f
     assert meta["controller"] == "pid" and meta["gains"]["P_z"] == P_Z
     assert flown["link"].params()["PID_Z_P"] == P_Z
     # hover: U1 = m_model g + P_z e with no integral, equal to the true weight m_true g, so the
-    # vehicle holds (m_model − m_true) g / P_z above the reference (79.7 mm; 63.8 with the
-    # shipped P_z, none with the true mass as model)
+    # vehicle holds (m_model − m_true) g / P_z above the reference (79.7 mm; none with the
+    # true mass as model)
     t = data[:, 0]
     hold = (t > 2.0 + LOITER_S - 1.5) & (t < 2.0 + LOITER_S - 0.5)     # the last of the 8 s hold, after a 2 s takeoff
     offset = data[hold, COL["z_m"]] - data[hold, COL["zd_m"]]

@@ -72,11 +72,44 @@ def test_int32_parameters_travel_bytewise_as_px4_sends_them():
     ctrl, = values_of(p.send(wire(gcs().param_request_read_encode(1, 1, b"CTRL_TYPE", -1))))
     assert struct.pack("<f", ctrl.param_value) == b"\x02\x00\x00\x00"   # the int32 2's bytes, not 2.0's
     assert ctrl.param_value != 2.0 and held(ctrl) == 2.0
-    echo, = values_of(p.send(param_set("CTRL_TYPE", 0, INT32)))
+    echo = values_of(p.send(param_set("CTRL_TYPE", 0, INT32)))[0]    # then the POS_* the switch changed
     assert struct.pack("<f", echo.param_value) == b"\x00\x00\x00\x00" and p.store.controller_name == "pid"
     echo, = values_of(p.send(param_set("FS_GCS_ACTION", 1, INT32)))
     assert held(echo) == 1.0 == p.store.values["FS_GCS_ACTION"]
-    assert p.texts == []
+    assert not [t for t, _ in p.texts if "refused" in t]
+
+
+def outer_loop_in_file(controller: str) -> dict[str, float]:
+    """POS_* as fc/gains/<controller>.yaml writes them, read with yaml alone (as float32)."""
+    import yaml
+
+    from fc.control.gains import GAINS_DIR
+
+    outer = yaml.safe_load((GAINS_DIR / f"{controller}.yaml").read_text())["outer_loop"]
+    keys = {"kp": "POS_KP", "kd": "POS_KD", "omega_f": "POS_FILT_W", "tilt_max": "POS_TILT_MAX",
+            "ref_mode": "POS_REF_MODE"}
+    return {keys[k]: f32(v) for k, v in outer.items()}
+
+
+def test_switching_ctrl_type_loads_the_new_laws_own_outer_loop_and_announces_each_change():
+    """Each law's outer loop is tuned with it (fc/gains/*.yaml): a CTRL_TYPE that changes the
+    law brings the new law's POS_*, each sent as PARAM_VALUE (a GCS's cached copy stays
+    true); a POS_* set after the switch is kept; switching back brings the first law's again."""
+    smc, pid = outer_loop_in_file("smc"), outer_loop_in_file("pid")
+    assert smc["POS_KP"] != pid["POS_KP"] and smc["POS_KD"] != pid["POS_KD"]
+    p = Parts()                                                        # smc
+    assert {n: p.store.values[n] for n in smc} == smc
+    sent = values_of(p.send(param_set("CTRL_TYPE", CONTROLLERS.index("pid"), INT32)))
+    assert sent[0].param_id == "CTRL_TYPE"
+    announced = {m.param_id: m.param_value for m in sent[1:]}
+    assert announced == {n: v for n, v in pid.items() if v != smc[n]}
+    assert {n: p.store.values[n] for n in pid} == pid
+    assert p.texts_with("CTRL_TYPE pid: its own outer loop")
+    assert values_of(p.send(param_set("POS_KP", 3.0)))[0].param_value == 3.0
+    assert [m.param_id for m in values_of(p.send(param_set("CTRL_TYPE", CONTROLLERS.index("pid"), INT32)))] == ["CTRL_TYPE"]
+    assert p.store.values["POS_KP"] == 3.0                             # the same law again: nothing reloaded
+    values_of(p.send(param_set("CTRL_TYPE", CONTROLLERS.index("smc"), INT32)))
+    assert {n: p.store.values[n] for n in smc} == smc
 
 
 @pytest.mark.parametrize("name,carried,ptype,sent_as", [
@@ -102,7 +135,7 @@ def test_param_request_read_by_name_and_by_index():
     assert (by_name.param_id, by_name.param_value, by_name.param_index) == ("FS_GCS_TIMEOUT", 5.0,
                                                                             INDEX["FS_GCS_TIMEOUT"])
     by_index, = values_of(p.send(wire(gcs().param_request_read_encode(1, 1, b"", INDEX["POS_KD"]))))
-    assert (by_index.param_id, by_index.param_value) == ("POS_KD", 1.0)
+    assert (by_index.param_id, by_index.param_value) == ("POS_KD", outer_loop_in_file("smc")["POS_KD"])
 
 
 def test_param_request_read_of_an_unknown_name_or_index_sends_nothing():
@@ -150,9 +183,10 @@ def test_a_parameter_change_takes_effect_at_the_next_flight():
     p.ready()
     assert p.vehicle.set_mode(SUB_MISSION) and p.vehicle.arm(p.now) == 0
     first = p.vehicle.flight.controller
-    p.send(param_set("POS_KP", 3.0))
     p.send(param_set("CTRL_TYPE", float(CONTROLLERS.index("pid")), INT32))
-    assert p.vehicle.flight.controller is first and first.gains.outer_loop.kp == 2.0   # this flight: unchanged
+    p.send(param_set("POS_KP", 3.0))                      # after the switch, which brings pid's own POS_*
+    assert p.vehicle.flight.controller is first                                          # this flight: unchanged
+    assert first.gains.outer_loop.kp == outer_loop_in_file("smc")["POS_KP"] != 3.0
     assert first.name == "smc"
     p.follow_until(lambda: p.vehicle.flight is None)
     p.feed(p.vehicle.sample)

@@ -38,6 +38,21 @@ def test_gains_round_trip_through_parameter_values():
     assert back.K1 == g.K1 and back.outer_loop.kp == 3.0 and back.outer_loop.kd == 1.5
 
 
+def test_an_outer_loop_key_a_file_leaves_out_is_eq_42s_default_not_the_shipped_files():
+    """A campaign's best.yaml from before POS_FILT_W existed flies the 30 rad/s it was tuned
+    with, whatever outer loop fc/gains ships (the study's (c) gains have their own)."""
+    import yaml
+
+    from fc.control.gains import GAINS_DIR
+
+    shipped = yaml.safe_load((GAINS_DIR / "pid.yaml").read_text())
+    law = {k: v for k, v in shipped.items() if k != OUTER_LOOP}
+    got = gains_file_to_params("pid", {**law, OUTER_LOOP: {"kp": 2.0}}, "old.yaml")
+    assert shipped[OUTER_LOOP]["omega_f"] != 30.0
+    assert {n: got[n] for n in ("POS_KP", "POS_KD", "POS_FILT_W", "POS_TILT_MAX", "POS_REF_MODE")} == \
+        {"POS_KP": 2.0, "POS_KD": 1.0, "POS_FILT_W": 30.0, "POS_TILT_MAX": 0.5, "POS_REF_MODE": 0}
+
+
 @pytest.mark.parametrize("edit, words", [
     ({"outer_loop": {"kpp": 2.0}}, "g.yaml: outer_loop.kpp: unknown key"),
     ({"outer_loop": 3}, "g.yaml: outer_loop: expected a section"),

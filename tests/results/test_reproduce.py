@@ -49,12 +49,15 @@ def test_mean_and_std_are_those_of_the_committed_best_flights(res):
 
 
 @pytest.mark.parametrize("controller", CONTROLLERS)
-def test_flight_controller_defaults_are_the_best_campaigns_gains(res, controller):
-    """fc/gains still holds (a)'s best (README: why (c)'s are not shipped yet)."""
-    seed = res["best_seed"][controller]
-    best = load_yaml_mapping(RESULTS / "campaigns" / f"{controller}-seed{seed}" / "best.yaml")
-    default = load_yaml_mapping(ROOT / "fc" / "gains" / f"{controller}.yaml")
-    assert default == {k: v for k, v in best.items() if k != "controller"}
+def test_flight_controller_defaults_are_the_shipped_campaigns_gains(res, controller):
+    """fc/gains/ is what ``gcs reproduce`` wrote to results/gains/, byte for byte, and holds
+    the best gains of the campaign results.json ships: (c)'s, on all five seeds."""
+    shipped = res["shipped"][controller]
+    assert shipped["protocol"] == "c" and res["study"]["protocols"]["c"]["seeds"] == list(reproduce.SEEDS)
+    default = ROOT / "fc" / "gains" / f"{controller}.yaml"
+    assert default.read_bytes() == (RESULTS / "gains" / f"{controller}.yaml").read_bytes()
+    best = load_yaml_mapping(RESULTS / "campaigns-c" / f"{controller}-seed{shipped['seed']}" / "best.yaml")
+    assert load_yaml_mapping(default) == {k: v for k, v in best.items() if k != "controller"}
 
 
 @pytest.mark.parametrize("controller", CONTROLLERS)
