@@ -66,16 +66,21 @@ PROTOCOL_TEXT = {"a": "the paper's protocol (law gains only; kp 2, kd 1, 30 rad/
                  "c": "(b) with physical limits and robust fitness"}
 
 
+# (a) flies eq 42's outer loop (the parameters' defaults), pinned: the FC's own defaults are
+# the shipped gains' outer loops, tuned by (c)
+PAPER_OUTER_LOOP = {p.name: f32(p.default) for p in section_params(OUTER_LOOP)}
+
+
 def protocol_setup(out: Path, controller: str, protocol: str):
-    """(space, objective, scenarios) of one protocol for one law."""
+    """(space, objective, scenarios, fixed parameters) of one protocol for one law."""
     if protocol == "a":
-        return campaign.load_bounds(controller), Objective(), ()
+        return campaign.load_bounds(controller), Objective(), (), PAPER_OUTER_LOOP
     globs = joint_params(controller)
     if protocol == "b":
-        return campaign.load_bounds(controller, None, globs), Objective(), ()
+        return campaign.load_bounds(controller, None, globs), Objective(), (), {}
     space = campaign.load_bounds(controller, campaign.BOUNDS_DIR / f"{controller}-physical.yaml", globs)
     scenarios = tuple(campaign.Scenario.load(scenario_vehicle(out, slug, _DIST[slug])) for slug in ROBUST_FITNESS)
-    return space, Objective(limits=PHYSICAL_LIMITS), scenarios
+    return space, Objective(limits=PHYSICAL_LIMITS), scenarios, {}
 
 
 def _seeds_of(seeds, protocols) -> dict:
@@ -95,14 +100,15 @@ def run_campaigns(out: Path, controllers, seeds, workers: int, scheduler: str | 
     for k, (p, c, s) in enumerate(todo, start=1):
         d = campaign_dir(out, c, s, p)
         say(f"[campaign {k}/{len(todo)}] protocol {p}: {c} seed {s} -> {d}")
-        space, goal, scenarios = protocol_setup(out, c, p)
+        space, goal, scenarios, fixed = protocol_setup(out, c, p)
         pool = None
         if scheduler:
             from gcs import cluster
             pool = cluster.DaskPool(scheduler, c, mission, vehicles=tuple(sc.file for sc in scenarios) or (None,))
         t0 = time.monotonic()
         campaign.run(c, mission, space, PSOConfig(**pso, seed=s), d, workers,
-                     resume=(d / "campaign.json").exists(), pool=pool, objective=goal, scenarios=scenarios)
+                     resume=(d / "campaign.json").exists(), pool=pool, objective=goal, scenarios=scenarios,
+                     fixed=fixed)
         timing[f"{c}-seed{s}" if p == "a" else f"{p}/{c}-seed{s}"] = time.monotonic() - t0
     return timing
 

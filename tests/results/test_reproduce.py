@@ -16,6 +16,7 @@ from gcs import reproduce
 from quadlib.config import load_yaml_mapping
 from quadlib.indices import INDEX_NAMES
 from quadlib.params import CONTROLLERS
+from quadlib.simlink import f32
 from quadlib.vehicle import load_vehicle
 from tests.paths import README, RESULTS, ROOT
 
@@ -125,6 +126,11 @@ def test_one_command_recreates_tables_figures_and_gains_and_a_rerun_keeps_finish
     assert r["robustness"]["pid"]["nominal"]["iae"] == min(r["best_fitness"]["pid"].values())
     assert r["outer_loop"]["pid"]["2/1"]["iae"] == r["robustness"]["pid"]["nominal"]["iae"]   # the paper's loop
     assert len(r["outer_loop"]["pid"]) == len(reproduce.OUTER_LOOPS)
+    # protocol a flies eq 42's outer loop, pinned: not the shipped gains' own (tuned by c)
+    flown = json.loads((out / "campaigns" / "pid-seed0" / "best" / "summary.json").read_text())["gains"]
+    assert {k: flown[k] for k in reproduce.PAPER_OUTER_LOOP} == \
+        {"POS_KP": 2.0, "POS_KD": 1.0, "POS_FILT_W": 30.0, "POS_TILT_MAX": f32(0.5), "POS_REF_MODE": 0.0}
+    assert load_yaml_mapping(ROOT / "fc" / "gains" / "pid.yaml")["outer_loop"]["kp"] != 2.0
     again = subprocess.run(cmd, capture_output=True, text=True, timeout=600)
     assert again.returncode == 0
     assert not any(f"[{step}" in again.stderr for step in ("campaign", "robustness", "outer loop", "study"))
