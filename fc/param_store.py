@@ -13,8 +13,8 @@ from fc.control.gains import GAINS_DIR, gains_from_params
 from fc.executor import Speeds
 from fc.flight import Limits
 from quadlib.config import load_yaml_mapping
-from quadlib.params import (BY_NAME, CONTROLLERS, OUTER_LOOP, PARAMS, from_wire, gains_file_to_params, section_params,
-                            to_wire)
+from quadlib.params import (BY_NAME, CONTROLLERS, LAW_OUTER_LOOP, OUTER_LOOP, PARAMS, from_wire, gains_file_to_params,
+                            section_params, to_wire)
 from quadlib.simlink import f32
 
 INDEX: dict[str, int] = {p.name: i for i, p in enumerate(PARAMS)}   # param_id → param_index
@@ -25,25 +25,27 @@ TYPE_NAMES = {t: e.name.removeprefix("MAV_PARAM_TYPE_") for t, e in mav.enums["M
 class ParamStore:
     def __init__(self, controller: str, gains_path: str | Path | None = None):
         self.values: dict[str, float] = {p.name: f32(p.default) for p in PARAMS if p.section in (None, OUTER_LOOP)}
-        # every law's gains, and each law's own outer loop (its file's POS_*, tuned with it)
-        self.outer_loops: dict[str, dict[str, float]] = {}
+        # every law's gains, and each law's own outer loop (LAW_OUTER_LOOP from its file, tuned with it)
+        files = {}
         for name in CONTROLLERS:
             path = gains_path if (name == controller and gains_path) else GAINS_DIR / f"{name}.yaml"
-            read = {k: f32(v) for k, v in gains_file_to_params(name, load_yaml_mapping(path), str(path)).items()}
-            self.outer_loops[name] = {p.name: read.get(p.name, f32(p.default)) for p in OUTER_PARAMS}
-            self.values.update({k: v for k, v in read.items() if k not in self.outer_loops[name]})
+            files[name] = {k: f32(v) for k, v in gains_file_to_params(name, load_yaml_mapping(path), str(path)).items()}
+            self.values.update({p.name: files[name][p.name] for p in section_params(name)})
+        self.own_outer = {name: {n: read[n] for n in LAW_OUTER_LOOP} for name, read in files.items()}
+        self.values.update({p.name: files[controller][p.name] for p in OUTER_PARAMS})   # POS_*: one set, as in PX4
         self.values["CTRL_TYPE"] = float(CONTROLLERS.index(controller))
-        self.values.update(self.outer_loops[controller])   # POS_*: one set, as in PX4: the flown law's
 
     @property
     def names(self) -> list[str]:
         return [p.name for p in PARAMS]
 
     def set(self, name: str, value: float) -> str | None:
-        """Store ``value`` (as float32) or return why it is refused. A CTRL_TYPE that changes
-        the law also loads the new law's own outer loop (POS_* from its gains file), so a
-        switch never flies one law with another's outer loop: set POS_* after CTRL_TYPE
-        (``changed_with`` names what the switch changed, for the protocol to announce)."""
+        """Store ``value`` (as float32) or return why it is refused. The outer-loop gains tuned
+        with each law (LAW_OUTER_LOOP: POS_KP, POS_KD, POS_FILT_W) follow the law: a CTRL_TYPE
+        that changes it brings the new law's own (from its gains file, or as last set while it
+        was the law), so a switch never flies one law with another's outer loop; the tilt
+        clamp and the reference mode stay as they are. ``changed_with`` names what a switch
+        changed, for the protocol to announce."""
         spec = BY_NAME.get(name)
         if spec is None:
             return f"unknown parameter {name!r}"
@@ -54,8 +56,10 @@ class ParamStore:
             return reason
         before = self.controller_name
         self.values[name] = f32(value)
-        if name == "CTRL_TYPE" and self.controller_name != before:
-            self.values.update(self.outer_loops[self.controller_name])
+        if name in LAW_OUTER_LOOP:
+            self.own_outer[before][name] = f32(value)
+        elif name == "CTRL_TYPE" and self.controller_name != before:
+            self.values.update(self.own_outer[self.controller_name])
         return None
 
     def changed_with(self, name: str, old: dict[str, float]) -> list[str]:
@@ -138,11 +142,12 @@ class ParamServer:
             reason = self.store.set(name, from_wire(spec.type, carried))
         if reason:
             self.text(f"PARAM_SET refused: {reason}", mav.MAV_SEVERITY_WARNING)
-        self._value(index)
-        if not reason:
+        else:   # what the set changed besides: each PARAM_VALUE before the echo, so a client that
+            # waits for the echo has them behind it (PX4 too sends PARAM_VALUE on any change)
             followed = self.store.changed_with(name, old)
+            for other in followed:
+                self._value(INDEX[other])
             if followed:
                 self.text(f"{name} {self.store.controller_name}: its own outer loop, {' '.join(followed)} changed",
                           mav.MAV_SEVERITY_INFO)
-            for other in followed:            # a GCS's cached copy stays true (PX4 sends PARAM_VALUE on any change)
-                self._value(INDEX[other])
+        self._value(index)

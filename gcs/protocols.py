@@ -5,9 +5,11 @@ from __future__ import annotations
 import sys
 from pathlib import Path
 
+from quadlib.params import LAW_OUTER_LOOP
+
 MISSION = "missions/figure8.yaml"
 PAPER_PSO = dict(particles=10, iterations=50)   # Table 1 / section 4; λ, r1, r2 are PSOConfig's defaults
-OUTER_PARAMS = ("POS_KP", "POS_KD", "POS_FILT_W")
+OUTER_PARAMS = LAW_OUTER_LOOP                    # tuned with the law by (b), (c)
 LAW_GLOBS = {"smc": "SMC_*", "backstepping": "BS_*", "pid": "PID_*_?"}   # PID_N is not tuned (Table 1)
 
 

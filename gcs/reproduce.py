@@ -263,7 +263,10 @@ def study_flights(out: Path, controllers, seeds, protocol: str) -> dict:
 
 
 def _study_gains(out: Path, controller: str, seed: int, protocol: str) -> dict:
-    return json.loads((campaign_dir(out, controller, seed, protocol) / "best" / "summary.json").read_text())["gains"]
+    """The gains the campaign's best flight flew; (a)'s committed flights name only kp and
+    kd of the outer loop: the rest is eq 42's, as they flew it, not the FC's defaults now."""
+    flown = json.loads((campaign_dir(out, controller, seed, protocol) / "best" / "summary.json").read_text())["gains"]
+    return {**PAPER_OUTER_LOOP, **flown} if protocol == "a" else flown
 
 
 def _scenario_flight(out: Path, mission, controller: str, seed: int, protocol: str, gains: dict, scenario,

@@ -17,6 +17,7 @@ REF_FILTER, REF_ANALYTIC = 0, 1   # POS_REF_MODE: φ̇d, φ̈d, θ̇d, θ̈d fro
 
 
 OUTER_LOOP = "outer_loop"   # the section of the gains shared by the three laws
+LAW_OUTER_LOOP = ("POS_KP", "POS_KD", "POS_FILT_W")   # the outer loop tuned with each law: it follows CTRL_TYPE
 
 
 @dataclass(frozen=True)
@@ -51,7 +52,10 @@ def _gain(name, key, section, unit, doc, lo=1e-6, hi=100.0, default=math.nan) ->
 
 
 def _table() -> list[ParamSpec]:
-    """Gains have no default here: the FC takes them from fc/gains/<controller>.yaml."""
+    """The laws' gains have no default here: the FC takes them from fc/gains/<controller>.yaml.
+    The outer loop's defaults are eq 42's reading (kp 2, kd 1) and the paper's protocol's
+    filter (30 rad/s): what a gains file that leaves them out means; the FC flies each shipped
+    file's own."""
     t = [ParamSpec("CTRL_TYPE", 2, 0, 2, "", "controller: 0 PID, 1 backstepping, 2 SMC", type=INT32)]
     axes = ("roll", "pitch", "yaw", "altitude")
     t += [_gain(f"SMC_K{i}", f"K{i}", "smc", "1/s", f"{axes[i - 1]} surface slope") for i in range(1, 5)]

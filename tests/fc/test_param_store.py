@@ -72,7 +72,7 @@ def test_int32_parameters_travel_bytewise_as_px4_sends_them():
     ctrl, = values_of(p.send(wire(gcs().param_request_read_encode(1, 1, b"CTRL_TYPE", -1))))
     assert struct.pack("<f", ctrl.param_value) == b"\x02\x00\x00\x00"   # the int32 2's bytes, not 2.0's
     assert ctrl.param_value != 2.0 and held(ctrl) == 2.0
-    echo = values_of(p.send(param_set("CTRL_TYPE", 0, INT32)))[0]    # then the POS_* the switch changed
+    echo = values_of(p.send(param_set("CTRL_TYPE", 0, INT32)))[-1]   # after the POS_* the switch changed
     assert struct.pack("<f", echo.param_value) == b"\x00\x00\x00\x00" and p.store.controller_name == "pid"
     echo, = values_of(p.send(param_set("FS_GCS_ACTION", 1, INT32)))
     assert held(echo) == 1.0 == p.store.values["FS_GCS_ACTION"]
@@ -93,23 +93,32 @@ def outer_loop_in_file(controller: str) -> dict[str, float]:
 
 def test_switching_ctrl_type_loads_the_new_laws_own_outer_loop_and_announces_each_change():
     """Each law's outer loop is tuned with it (fc/gains/*.yaml): a CTRL_TYPE that changes the
-    law brings the new law's POS_*, each sent as PARAM_VALUE (a GCS's cached copy stays
-    true); a POS_* set after the switch is kept; switching back brings the first law's again."""
+    law brings the new law's POS_KP, POS_KD, POS_FILT_W, each sent as PARAM_VALUE before the
+    CTRL_TYPE echo (a GCS's cached copy stays true, and a client waiting for the echo has them
+    behind it); the operator's tilt clamp stays; a POS_KP set under a law is that law's when
+    it comes back; a refused CTRL_TYPE changes nothing."""
+    tuned = ("POS_KP", "POS_KD", "POS_FILT_W")
     smc, pid = outer_loop_in_file("smc"), outer_loop_in_file("pid")
-    assert smc["POS_KP"] != pid["POS_KP"] and smc["POS_KD"] != pid["POS_KD"]
+    assert all(smc[n] != pid[n] for n in tuned)
     p = Parts()                                                        # smc
     assert {n: p.store.values[n] for n in smc} == smc
+    assert values_of(p.send(param_set("POS_TILT_MAX", 0.4)))[0].param_value == f32(0.4)
     sent = values_of(p.send(param_set("CTRL_TYPE", CONTROLLERS.index("pid"), INT32)))
-    assert sent[0].param_id == "CTRL_TYPE"
-    announced = {m.param_id: m.param_value for m in sent[1:]}
-    assert announced == {n: v for n, v in pid.items() if v != smc[n]}
-    assert {n: p.store.values[n] for n in pid} == pid
-    assert p.texts_with("CTRL_TYPE pid: its own outer loop")
+    assert [m.param_id for m in sent] == [*tuned, "CTRL_TYPE"]
+    assert {m.param_id: m.param_value for m in sent[:-1]} == {n: pid[n] for n in tuned}
+    assert {n: p.store.values[n] for n in tuned} == {n: pid[n] for n in tuned}
+    assert p.store.values["POS_TILT_MAX"] == f32(0.4)                 # the operator's, not the file's 0.5
+    assert p.texts_with("CTRL_TYPE pid: its own outer loop, POS_KP POS_KD POS_FILT_W changed")
     assert values_of(p.send(param_set("POS_KP", 3.0)))[0].param_value == 3.0
-    assert [m.param_id for m in values_of(p.send(param_set("CTRL_TYPE", CONTROLLERS.index("pid"), INT32)))] == ["CTRL_TYPE"]
-    assert p.store.values["POS_KP"] == 3.0                             # the same law again: nothing reloaded
+    assert [m.param_id for m in values_of(p.send(param_set("CTRL_TYPE", CONTROLLERS.index("pid"), INT32)))] \
+        == ["CTRL_TYPE"]                                               # the same law again: nothing reloaded
+    before = dict(p.store.values)
+    assert [m.param_id for m in values_of(p.send(param_set("CTRL_TYPE", 3, INT32)))] == ["CTRL_TYPE"]
+    assert p.store.values == before                                    # refused (no law 3): nothing changed
     values_of(p.send(param_set("CTRL_TYPE", CONTROLLERS.index("smc"), INT32)))
-    assert {n: p.store.values[n] for n in smc} == smc
+    assert {n: p.store.values[n] for n in tuned} == {n: smc[n] for n in tuned}
+    values_of(p.send(param_set("CTRL_TYPE", CONTROLLERS.index("pid"), INT32)))
+    assert p.store.values["POS_KP"] == 3.0                             # pid's, as last set under pid
 
 
 @pytest.mark.parametrize("name,carried,ptype,sent_as", [

@@ -62,6 +62,16 @@ def test_flight_controller_defaults_are_the_shipped_campaigns_gains(res, control
 
 
 @pytest.mark.parametrize("controller", CONTROLLERS)
+def test_protocol_a_study_flights_fly_eq_42s_outer_loop_and_the_committed_ones_are_those(res, controller):
+    """(a)'s best flights name only kp and kd of the outer loop: the study takes the rest from
+    eq 42 (not from fc/gains, now (c)'s), and the committed study flights flew exactly that."""
+    gains = reproduce._study_gains(RESULTS, controller, res["best_seed"][controller], "a")
+    assert {k: gains[k] for k in reproduce.PAPER_OUTER_LOOP} == \
+        {"POS_KP": 2.0, "POS_KD": 1.0, "POS_FILT_W": 30.0, "POS_TILT_MAX": f32(0.5), "POS_REF_MODE": 0.0}
+    assert reproduce._flown_with(RESULTS / "study" / "a" / f"{controller}-nominal", gains)
+
+
+@pytest.mark.parametrize("controller", CONTROLLERS)
 def test_the_shipped_seed_is_the_best_whose_gains_complete_every_scenario(res, controller):
     """Read from the committed flights: the seed results/gains/ holds completed all six
     scenarios and the analytic-reference flight, and every seed of lower fitness failed at

@@ -51,8 +51,9 @@ HOVER = [M.Item(M.NAV_TAKEOFF, M.FRAME_LOCAL_ENU, z=1.0),             # up 1 m w
 
 
 def fly(controller: str, slug: str, which: str = "a", hover: bool = False):
-    """The figure-8 (or HOVER) on the ``slug`` vehicle; its rows mid-flight: 8–22 s of the 8,
-    the last 5 s of the hold."""
+    """The figure-8 (or HOVER) on the ``slug`` vehicle: (store, its rows mid-flight — 8–22 s of
+    the 8, the last 5 s of the hold —, ∫(zd − z) dt at those rows: the backward-Euler sum PID
+    keeps (fc/control/pid.py), from the flight's first period)."""
     dist = from_mapping(Disturbances, SCENARIO[slug], slug)
     true = dataclasses.replace(NOMINAL, disturbances=dist)
     store = ParamStore(controller, gains_path(controller, which))
@@ -62,21 +63,8 @@ def fly(controller: str, slug: str, which: str = "a", hover: bool = False):
     assert f.summary()["completed"]
     d = np.asarray(f.rows)
     mid = (d[:, COL["t_s"]] > window[0]) & (d[:, COL["t_s"]] < window[1])
-    return store, d[mid]
-
-
-def z_integral(controller: str, slug: str, which: str, hover: bool):
-    """∫(zd − z) dt at each row of fly()'s window: the backward-Euler sum PID keeps
-    (fc/control/pid.py), from the flight's first period."""
-    dist = from_mapping(Disturbances, SCENARIO[slug], slug)
-    true = dataclasses.replace(NOMINAL, disturbances=dist)
-    store = ParamStore(controller, gains_path(controller, which))
-    items, start, window = (HOVER, (3.0, 0.0, 0.0), (HOVER_S - 4.0, HOVER_S + 1.0)) if hover else \
-        (MISSION.items, (*MISSION.start_m, 0.0), (8.0, 22.0))
-    d = np.asarray(fly_mission(true, NOMINAL, store, items, MISSION.home, start_position_m=start).rows)
-    dt = d[1, COL["t_s"]] - d[0, COL["t_s"]]
-    integral = np.cumsum((d[:, COL["zd_m"]] - d[:, COL["z_m"]]) * dt)
-    return integral[(d[:, COL["t_s"]] > window[0]) & (d[:, COL["t_s"]] < window[1])]
+    integral = np.cumsum((d[:, COL["zd_m"]] - d[:, COL["z_m"]]) * (d[1, COL["t_s"]] - d[0, COL["t_s"]]))
+    return store, d[mid], integral[mid]
 
 
 def mean_error(d, axis: str) -> float:
@@ -86,16 +74,16 @@ def mean_error(d, axis: str) -> float:
 @pytest.mark.parametrize("which", GAINS)
 @pytest.mark.parametrize("controller", LAWS)
 def test_mass_plus_20_percent_altitude_offset_is_the_closed_form(controller, which):
-    store, d = fly(controller, "mass", which, hover=which == "shipped")
+    store, d, integral = fly(controller, "mass", which, hover=which == "shipped")
     g = store.values
     mg = NOMINAL.mass_kg * NOMINAL.gravity_m_s2
     if controller == "pid":
         expected = 0.2 * mg / g["PID_Z_P"]
         if g["PID_Z_I"] != 0.0:   # integral action: P e and I ∫e share the missing weight
             e = d[:, COL["zd_m"]] - d[:, COL["z_m"]]
-            held = g["PID_Z_P"] * e + g["PID_Z_I"] * z_integral(controller, "mass", which, which == "shipped")
-            assert np.mean(held) == pytest.approx(0.2 * mg, rel=1e-3)
-            assert abs(np.mean(e) - expected) > 1e-3 * expected          # the integral's share is seen
+            share = g["PID_Z_I"] * integral
+            assert np.mean(g["PID_Z_P"] * e + share) == pytest.approx(0.2 * mg, rel=1e-3)
+            assert np.mean(share) > 5e-3 * 0.2 * mg    # the integral's share is more than the tolerance
             return
     elif controller == "backstepping":
         expected = 0.2 * NOMINAL.gravity_m_s2 / (1.0 + g["BS_A7"] * g["BS_A8"])
@@ -107,7 +95,7 @@ def test_mass_plus_20_percent_altitude_offset_is_the_closed_form(controller, whi
 @pytest.mark.parametrize("which", GAINS)
 @pytest.mark.parametrize("controller", LAWS)
 def test_wind_is_held_by_a_downwind_offset_of_drag_over_m_kp(controller, which):
-    store, d = fly(controller, "wind", which)
+    store, d, _ = fly(controller, "wind", which)
     w = SCENARIO["wind"]
     drag_n = w["drag_linear_n_s_m"] * math.hypot(*w["wind_ned_m_s"])
     expected = drag_n / (NOMINAL.mass_kg * store.values["POS_KP"])   # wind blows toward East = +x
