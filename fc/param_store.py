@@ -143,7 +143,7 @@ class ParamServer:
         if reason:
             self.text(f"PARAM_SET refused: {reason}", mav.MAV_SEVERITY_WARNING)
         else:   # what the set changed besides: each PARAM_VALUE before the echo, so a client that
-            # waits for the echo has them behind it (PX4 too sends PARAM_VALUE on any change)
+            # waits for the echo has them behind it (the protocol: PARAM_VALUE whenever one changes)
             followed = self.store.changed_with(name, old)
             for other in followed:
                 self._value(INDEX[other])
