@@ -122,6 +122,12 @@ def test_ctrl_type_switches_the_law_for_the_next_flight_without_a_restart(tmp_pa
         link.set_param("CTRL_TYPE", 1)
         link.reset_vehicle()
         _, data, meta = fly(link, hop_items())
+        # a POS_* set right after a switch is the one set, not the switch's announcement of it
+        link.set_param("CTRL_TYPE", 0)
+        assert link.set_param("POS_KP", 3.0) == 3.0 and link.params()["POS_KP"] == 3.0
     assert meta["controller"] == "backstepping"
     assert meta["gains"]["alpha1"] == f32(load_gains("backstepping").alpha1)   # the shipped default
+    own = load_gains("backstepping").outer_loop                                 # and its own outer loop
+    assert (meta["gains"]["outer_loop"]["kp"], meta["gains"]["outer_loop"]["omega_f"]) == (f32(own.kp), f32(own.omega_f))
+    assert own.kp != load_gains("smc").outer_loop.kp
     assert np.array_equal(data, in_process(hop_items(), "backstepping"))
