@@ -24,7 +24,7 @@ TYPE_NAMES = {t: e.name.removeprefix("MAV_PARAM_TYPE_") for t, e in mav.enums["M
 
 class ParamStore:
     def __init__(self, controller: str, gains_path: str | Path | None = None):
-        self.values: dict[str, float] = {p.name: f32(p.default) for p in PARAMS if p.section in (None, OUTER_LOOP)}
+        self.values: dict[str, float] = {p.name: f32(p.default) for p in PARAMS if p.section is None}
         # every law's gains, and each law's own outer loop (LAW_OUTER_LOOP from its file, tuned with it)
         files = {}
         for name in CONTROLLERS:

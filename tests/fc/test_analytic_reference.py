@@ -11,7 +11,6 @@ lags: the command filter's lag (2/ω) is gone from it.
 from __future__ import annotations
 
 import dataclasses
-import json
 import math
 
 import numpy as np
@@ -33,7 +32,7 @@ from quadlib import flightlog
 from quadlib.params import REF_ANALYTIC, REF_FILTER
 from quadlib.vehicle import load_vehicle
 from tests.fc.test_compiled_step import assert_same, random_case, random_gains
-from tests.paths import FIGURE8, RESULTS
+from tests.paths import FIGURE8, paper_best_gains
 
 VEHICLE = load_vehicle()
 MODEL = ControlModel.from_params(VEHICLE)
@@ -190,9 +189,7 @@ def flights():
 def paper_flights():
     """As ``flights`` with the paper's protocol's best gains (results/campaigns/: eq 42's kp 2,
     kd 1 and the 30 rad/s filter whose lag the analytic references remove)."""
-    best = json.loads((RESULTS / "results.json").read_text())["best_seed"]
-    return {(law, mode): fly(law, mode, RESULTS / "campaigns" / f"{law}-seed{best[law]}" / "best.yaml")
-            for law in LAWS for mode in (REF_FILTER, REF_ANALYTIC)}
+    return {(law, mode): fly(law, mode, paper_best_gains(law)) for law in LAWS for mode in (REF_FILTER, REF_ANALYTIC)}
 
 
 def lag_s(a, b, dt, max_lag=60):

@@ -13,7 +13,7 @@ from pymavlink.dialects.v20 import common as mav
 
 from fc.param_store import INDEX, ParamStore
 from quadlib.modes import SUB_MISSION
-from quadlib.params import CONTROLLERS, PARAMS
+from quadlib.params import CONTROLLERS, OUTER_LOOP, PARAMS, section_params
 from quadlib.simlink import f32
 from tests.fc.fc_parts import HOP, Parts, wire
 
@@ -86,9 +86,8 @@ def outer_loop_in_file(controller: str) -> dict[str, float]:
     from fc.control.gains import GAINS_DIR
 
     outer = yaml.safe_load((GAINS_DIR / f"{controller}.yaml").read_text())["outer_loop"]
-    keys = {"kp": "POS_KP", "kd": "POS_KD", "omega_f": "POS_FILT_W", "tilt_max": "POS_TILT_MAX",
-            "ref_mode": "POS_REF_MODE"}
-    return {keys[k]: f32(v) for k, v in outer.items()}
+    names = {p.key: p.name for p in section_params(OUTER_LOOP)}
+    return {names[k]: f32(v) for k, v in outer.items()}
 
 
 def test_switching_ctrl_type_loads_the_new_laws_own_outer_loop_and_announces_each_change():

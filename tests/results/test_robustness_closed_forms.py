@@ -14,7 +14,6 @@ with the controller keeping the nominal model. Mid-flight, where the figure-8 as
 from __future__ import annotations
 
 import dataclasses
-import json
 import math
 
 import numpy as np
@@ -27,7 +26,7 @@ from quadlib import mission as M
 from quadlib.config import from_mapping
 from quadlib.flightlog import COL
 from quadlib.vehicle import Disturbances, load_vehicle
-from tests.paths import RESULTS
+from tests.paths import paper_best_gains
 
 NOMINAL = load_vehicle()
 MISSION = missionfile.load(reproduce.MISSION)
@@ -38,10 +37,7 @@ GAINS = ("a", "shipped")
 
 def gains_path(controller: str, which: str):
     """(a)'s best campaign's best.yaml, or None: the FC's own default, fc/gains/ (c's)."""
-    if which == "shipped":
-        return None
-    best = json.loads((RESULTS / "results.json").read_text())["best_seed"][controller]
-    return RESULTS / "campaigns" / f"{controller}-seed{best}" / "best.yaml"
+    return None if which == "shipped" else paper_best_gains(controller)
 
 
 HOVER_S = 40.0   # the shipped PID's altitude loop is lightly damped (ζ ≈ 0.02, decay 1/0.19 s): let it settle
