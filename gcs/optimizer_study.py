@@ -82,15 +82,16 @@ def missions_to(convergence, particles: int, target: float):
 
 
 def results(out: Path, controllers, seeds, budgets=None, pso: dict = PAPER_PSO, methods=METHODS) -> dict:
-    """The comparison's numbers for every (method, budget) flown for all ``seeds``."""
+    """The comparison's numbers for every (method, budget), over those of ``seeds`` whose
+    campaign has finished: each row names its seeds (``"seeds"``), and the table says how many
+    of ``seeds`` that is, so a comparison still being flown reads as one."""
     budgets = budgets or budgets_for(pso)
     res = {"budgets": {b: dict(v) for b, v in budgets.items()}, "seeds": list(seeds), "within": WITHIN, "laws": {}}
     for c in controllers:
-        paths = {(m, b): [campaign_dir(out, m, b, c, s, budgets, pso) / "result.json" for s in seeds]
+        paths = {(m, b): {s: campaign_dir(out, m, b, c, s, budgets, pso) / "result.json" for s in seeds}
                  for m in methods for b in budgets}
-        # a (method, budget) not flown for every seed yet is left out (a partial comparison reads as one)
-        runs = {k: {s: json.loads(p.read_text()) for s, p in zip(seeds, ps)}
-                for k, ps in paths.items() if all(p.exists() for p in ps)}
+        runs = {k: {s: json.loads(p.read_text()) for s, p in ps.items() if p.exists()} for k, ps in paths.items()}
+        runs = {k: by for k, by in runs.items() if by}
         best_known = min(r["best_fitness"] for by in runs.values() for r in by.values())
         target = best_known * (1 + WITHIN)
         law = {"best_known": best_known, "methods": {}}
@@ -99,20 +100,20 @@ def results(out: Path, controllers, seeds, budgets=None, pso: dict = PAPER_PSO, 
             reach = [missions_to(r["convergence"], n, target) for r in by.values()]
             got = [x for x in reach if x is not None]
             law["methods"].setdefault(m, {})[b] = {
-                "best_fitness": _spread([r["best_fitness"] for r in by.values()]),
+                "seeds": list(by), "best_fitness": _spread([r["best_fitness"] for r in by.values()]),
                 "per_seed": {str(s): r["best_fitness"] for s, r in by.items()},
                 "seeds_within": len(got), "missions_within": statistics.median(got) if got else None,
                 "convergence": {str(s): r["convergence"] for s, r in by.items()}, "particles": n,
-                "library": by[seeds[0]].get("optimizer", {}).get("library", "gcs.pso (eq 43-44)")}
+                "library": next(iter(by.values())).get("optimizer", {}).get("library", "gcs.pso (eq 43-44)")}
         res["laws"][c] = law
     return res
 
 
 def tables(res: dict) -> str:
     n = len(res["seeds"])
-    rows = [f"| law | optimizer | missions | best of {n} seeds | median | worst | mean ± std | "
+    rows = [f"| law | optimizer | missions | seeds flown (of {n}) | best | median | worst | mean ± std | "
             f"seeds within 1 % of the best known | median missions to within 1 % |",
-            "|---|---|---:|---:|---:|---:|---:|---:|---:|"]
+            "|---|---|---:|---:|---:|---:|---:|---:|---:|---:|"]
     for c, law in res["laws"].items():
         first = True
         for b in res["budgets"]:
@@ -122,8 +123,9 @@ def tables(res: dict) -> str:
                 r = by[b]
                 f = r["best_fitness"]
                 reach = "–" if r["missions_within"] is None else f"{r['missions_within']:g}"
-                rows.append(f"| {c if first else ''} | {m} | {b} | {_g(f['min'])} | {_g(f['median'])} | "
-                            f"{_g(f['max'])} | {_g(f['mean'])} ± {_g(f['std'])} | {r['seeds_within']}/{n} | "
+                k = len(r["seeds"])
+                rows.append(f"| {c if first else ''} | {m} | {b} | {k} | {_g(f['min'])} | {_g(f['median'])} | "
+                            f"{_g(f['max'])} | {_g(f['mean'])} ± {_g(f['std'])} | {r['seeds_within']}/{k} | "
                             f"{reach} |")
                 first = False
     best = ["| law | best total IAE found by any method |", "|---|---:|"]

@@ -200,7 +200,7 @@ def optimizer_convergence(law: str, curves: dict, target: float, out: Path) -> P
             y = np.array(runs, float)
             x = n * np.arange(1, y.shape[1] + 1)
             ax.plot(x, np.median(y, axis=0), color=f"C{i}", ls="-" if k == 0 else "--", lw=1.5 if k == 0 else 1.2,
-                    label=f"{method}, {budget} missions")
+                    label=f"{method}, {budget} missions ({len(runs)} seed{'s' if len(runs) > 1 else ''})")
             if k == 0:
                 ax.fill_between(x, y.min(axis=0), y.max(axis=0), color=f"C{i}", alpha=0.15, lw=0)
     ax.axhline(target, color="k", ls=":", lw=1, label="1 % above the best found")

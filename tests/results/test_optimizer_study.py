@@ -75,6 +75,17 @@ def test_results_and_table_are_the_campaigns_own_numbers(flown):
                     reach.append(2 * (hit[0] + 1))
             assert got["seeds_within"] == len(reach)
             assert got["missions_within"] == (statistics.median(reach) if reach else None)
+    # a seed not flown (yet) for a row: the row is the seeds that were, and says how many of how many
+    part = study.results(out, ("pid",), (0, 7), pso=TINY)
+    assert {(m, b): r["seeds"] for m, by in part["laws"]["pid"]["methods"].items() for b, r in by.items()} == \
+        {(m, b): [0] for m in optimizers.OPTIMIZERS for b in ("4", "2")}
+    assert part["laws"]["pid"]["methods"]["cmaes"]["2"]["best_fitness"] == law["methods"]["cmaes"]["2"]["best_fitness"]
+    text = study.tables(part)
+    assert "| seeds flown (of 2) |" in text
+    for m, by in part["laws"]["pid"]["methods"].items():
+        for b, r in by.items():
+            row = next(ln for ln in text.splitlines() if f"| {m} | {b} | " in ln)
+            assert row.split(" | ")[3] == "1" and f" | {r['seeds_within']}/1 | " in row
     text = study.tables(res)
     assert sum(1 for line in text.splitlines() if line.startswith("| ") and "| 4 |" in line) == 4
     assert f"| pid | {study._g(best)} |" in text
@@ -95,3 +106,24 @@ def test_the_committed_comparison_is_the_committed_campaigns_and_the_readme_show
     assert not missing, missing[0]
     for law in CONTROLLERS:   # every optimizer's 50-mission campaign, for every seed
         assert set(committed["laws"][law]["methods"]) == set(optimizers.OPTIMIZERS)
+        assert all(by["50"]["seeds"] == committed["seeds"] for by in committed["laws"][law]["methods"].values())
+
+
+def test_each_committed_tenth_budget_campaign_is_the_first_tenth_of_the_full_one_with_its_seed():
+    """No optimizer here knows its budget (PSO, cma, Optuna ask the same candidates whatever
+    the number of iterations to come): read off the committed campaigns' own result.json, each
+    50-mission convergence is the first 5 iterations of the 500-mission one, bit for bit."""
+    from quadlib.params import CONTROLLERS
+    from tests.paths import RESULTS
+
+    budgets = study.budgets_for(study.PAPER_PSO)
+    pairs = 0
+    for m in optimizers.OPTIMIZERS:
+        for c in CONTROLLERS:
+            for s in range(5):
+                short, full = (study.campaign_dir(RESULTS, m, b, c, s, budgets) / "result.json" for b in ("50", "500"))
+                if short.exists() and full.exists():
+                    a, b = (json.loads(p.read_text())["convergence"] for p in (short, full))
+                    assert len(a) == 5 and len(b) == 50 and a == b[:5], (m, c, s)
+                    pairs += 1
+    assert pairs >= 4 * 3   # seed 0 of every optimizer and law at least (README)
