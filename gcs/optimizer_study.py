@@ -92,6 +92,8 @@ def results(out: Path, controllers, seeds, budgets=None, pso: dict = PAPER_PSO, 
                  for m in methods for b in budgets}
         runs = {k: {s: json.loads(p.read_text()) for s, p in ps.items() if p.exists()} for k, ps in paths.items()}
         runs = {k: by for k, by in runs.items() if by}
+        if not runs:   # nothing finished for this law yet: no row, no target to be within
+            continue
         best_known = min(r["best_fitness"] for by in runs.values() for r in by.values())
         target = best_known * (1 + WITHIN)
         law = {"best_known": best_known, "methods": {}}
@@ -124,8 +126,10 @@ def tables(res: dict) -> str:
                 f = r["best_fitness"]
                 reach = "–" if r["missions_within"] is None else f"{r['missions_within']:g}"
                 k = len(r["seeds"])
-                rows.append(f"| {c if first else ''} | {m} | {b} | {k} | {_g(f['min'])} | {_g(f['median'])} | "
-                            f"{_g(f['max'])} | {_g(f['mean'])} ± {_g(f['std'])} | {r['seeds_within']}/{k} | "
+                spread = (f"{_g(f['median'])} | {_g(f['max'])} | {_g(f['mean'])} ± {_g(f['std'])}" if k > 1
+                          else "– | – | –")   # one campaign: no spread to show
+                rows.append(f"| {c if first else ''} | {m} | {b} | {k} | {_g(f['min'])} | {spread} | "
+                            f"{r['seeds_within']}/{k} | "
                             f"{reach} |")
                 first = False
     best = ["| law | best total IAE found by any method |", "|---|---:|"]

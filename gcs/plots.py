@@ -193,7 +193,8 @@ def convergence_by_controller(histories: dict, out: Path) -> Path:
 def optimizer_convergence(law: str, curves: dict, target: float, out: Path) -> Path:
     """{method: {budget: (candidates per iteration, [best after each iteration, one list per seed])}}:
     best fitness against missions flown, the median over seeds as a line and min–max as a band
-    (the first budget solid with its band, the others dashed), the 1 % target dotted."""
+    where there is more than one seed (the first budget solid, the others dashed with a
+    lighter band), the 1 % target dotted."""
     fig, ax = plt.subplots(figsize=(7.5, 4.5))
     for i, (method, by_budget) in enumerate(curves.items()):
         for k, (budget, (n, runs)) in enumerate(by_budget.items()):
@@ -201,8 +202,8 @@ def optimizer_convergence(law: str, curves: dict, target: float, out: Path) -> P
             x = n * np.arange(1, y.shape[1] + 1)
             ax.plot(x, np.median(y, axis=0), color=f"C{i}", ls="-" if k == 0 else "--", lw=1.5 if k == 0 else 1.2,
                     label=f"{method}, {budget} missions ({len(runs)} seed{'s' if len(runs) > 1 else ''})")
-            if k == 0:
-                ax.fill_between(x, y.min(axis=0), y.max(axis=0), color=f"C{i}", alpha=0.15, lw=0)
+            if len(runs) > 1:
+                ax.fill_between(x, y.min(axis=0), y.max(axis=0), color=f"C{i}", alpha=0.15 if k == 0 else 0.07, lw=0)
     ax.axhline(target, color="k", ls=":", lw=1, label="1 % above the best found")
     ax.set_yscale("log")
     ax.set_xlabel("missions flown")

@@ -1,6 +1,7 @@
 """Session set-up: compile (or load from numba's cache) the simulator's and the flight
-controller's kernels once, before any test starts a process that would otherwise compile
-them on its own first start. And Ctrl-C reaches the processes the tests start."""
+controller's kernels once per session (each pytest-xdist worker is one; the first compiles,
+the other loads its cache or compiles alongside), before any test starts a process that
+would otherwise compile them on its own first start. And Ctrl-C reaches the processes the tests start."""
 from __future__ import annotations
 
 import signal

@@ -402,7 +402,7 @@ class RunResult:
 
 
 def run_tests(scratch: Path, files: list[str], env: dict, timeout: float) -> RunResult:
-    cmd = [sys.executable, "-m", "pytest", "-x", "-q", "-p", "no:cacheprovider", "-rfE",
+    cmd = [sys.executable, "-m", "pytest", "-x", "-q", "-n", "0", "-p", "no:cacheprovider", "-rfE",
            f"--rootdir={scratch}", *files]
     t0 = time.monotonic()
     proc = subprocess.Popen(cmd, cwd=scratch, env=env, stdout=subprocess.PIPE, stderr=subprocess.STDOUT,

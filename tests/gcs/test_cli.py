@@ -68,7 +68,9 @@ def test_bad_inputs_get_one_line_and_status_2(args, words):
 
 def test_upload_reports_the_mission_ack(tmp_path, instance):
     with pair(instance, tmp_path, connect=False):
-        r = gcs("upload", "missions/figure8.yaml", "--connect", f"udpin:127.0.0.1:{gcs_port(instance)}", timeout=60)
+        # the pair was just spawned and not waited for: more than upload's default 10 s for its first HEARTBEAT
+        r = gcs("upload", "missions/figure8.yaml", "--connect", f"udpin:127.0.0.1:{gcs_port(instance)}",
+                "--timeout", "60", timeout=90)
     assert r.returncode == 0, r.stderr
     assert "MAV_MISSION_ACCEPTED (67 items)" in r.stdout
 

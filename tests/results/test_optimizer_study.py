@@ -86,6 +86,10 @@ def test_results_and_table_are_the_campaigns_own_numbers(flown):
         for b, r in by.items():
             row = next(ln for ln in text.splitlines() if f"| {m} | {b} | " in ln)
             assert row.split(" | ")[3] == "1" and f" | {r['seeds_within']}/1 | " in row
+            assert " | – | – | – | " in row          # one campaign: best only, no median, worst or spread
+    # a law with no campaign finished: no row and no target, not a crash
+    none = study.results(out, ("pid", "smc"), (0,), pso=TINY)
+    assert set(none["laws"]) == {"pid"} and "| smc |" not in study.tables(none)
     text = study.tables(res)
     assert sum(1 for line in text.splitlines() if line.startswith("| ") and "| 4 |" in line) == 4
     assert f"| pid | {study._g(best)} |" in text
@@ -116,14 +120,18 @@ def test_each_committed_tenth_budget_campaign_is_the_first_tenth_of_the_full_one
     from quadlib.params import CONTROLLERS
     from tests.paths import RESULTS
 
+    from gcs.reproduce import SEEDS
+
     budgets = study.budgets_for(study.PAPER_PSO)
-    pairs = 0
+    pairs = set()
     for m in optimizers.OPTIMIZERS:
         for c in CONTROLLERS:
-            for s in range(5):
+            for s in SEEDS:
                 short, full = (study.campaign_dir(RESULTS, m, b, c, s, budgets) / "result.json" for b in ("50", "500"))
                 if short.exists() and full.exists():
                     a, b = (json.loads(p.read_text())["convergence"] for p in (short, full))
                     assert len(a) == 5 and len(b) == 50 and a == b[:5], (m, c, s)
-                    pairs += 1
-    assert pairs >= 4 * 3   # seed 0 of every optimizer and law at least (README)
+                    pairs.add((m, c, s))
+    # every optimizer and law has both budgets for seed 0 at least (README), PSO for all five
+    assert {(m, c) for m, c, s in pairs if s == 0} == {(m, c) for m in optimizers.OPTIMIZERS for c in CONTROLLERS}
+    assert {(c, s) for m, c, s in pairs if m == "pso"} == {(c, s) for c in CONTROLLERS for s in SEEDS}
