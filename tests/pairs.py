@@ -44,6 +44,12 @@ def claimed():
         os.close(fd)
 
 
+# `gcs upload` (or any gcs command with --timeout) to a pair(connect=False), which yields as soon as
+# its processes are spawned: their FC may take longer than the default 10 s to send its first
+# HEARTBEAT on a loaded machine (seen beside a campaign: a failed run)
+FIRST_HEARTBEAT = ("--timeout", "60")
+
+
 @contextlib.contextmanager
 def pair(instance: int, tmp_path, sim_args=(), fc_args=(), connect=True, signing_key: bytes | None = None):
     """(link, sim, fc): sitl starting at the figure-8's start (3, 0, 0), fc logging to tmp_path;

@@ -12,7 +12,7 @@ import pytest
 from fc.control import load_gains
 from quadlib import flightlog
 from quadlib.simlink import f32, gcs_port
-from tests.pairs import pair
+from tests.pairs import FIRST_HEARTBEAT, pair
 from tests.paths import ROOT
 
 
@@ -68,9 +68,8 @@ def test_bad_inputs_get_one_line_and_status_2(args, words):
 
 def test_upload_reports_the_mission_ack(tmp_path, instance):
     with pair(instance, tmp_path, connect=False):
-        # the pair was just spawned and not waited for: more than upload's default 10 s for its first HEARTBEAT
         r = gcs("upload", "missions/figure8.yaml", "--connect", f"udpin:127.0.0.1:{gcs_port(instance)}",
-                "--timeout", "60", timeout=90)
+                *FIRST_HEARTBEAT, timeout=90)
     assert r.returncode == 0, r.stderr
     assert "MAV_MISSION_ACCEPTED (67 items)" in r.stdout
 

@@ -19,14 +19,11 @@ from gcs.link import Link
 from gcs.missionfile import load
 from quadlib.simlink import gcs_port
 from tests.mavproxy import session
-from tests.pairs import hop_items, pair
+from tests.pairs import FIRST_HEARTBEAT, hop_items, pair
 from tests.paths import FIGURE8, README
 
 MODULES = "signing,cmdlong,arm,mode,wp,param"
 LANDED = "AP: flight 1 ended: landed at the end of the mission"
-# the pair was just spawned and not waited for: its FC may take longer than upload's default
-# 10 s to send its first HEARTBEAT on a loaded machine (seen beside a campaign: a failed run)
-STARTING = ("--timeout", "60")
 
 
 def gcs(*args):
@@ -61,7 +58,7 @@ def test_mavproxy_wp_load_uploads_the_exported_waypoints_file(tmp_path, instance
 def test_mavproxy_shows_and_sets_a_parameter_arms_and_long_mission_start_flies_the_mission(tmp_path, instance):
     port = gcs_port(instance)
     with pair(instance, tmp_path / "logs", connect=False):
-        gcs("upload", str(FIGURE8), "--connect", f"udpin:127.0.0.1:{port}", *STARTING)
+        gcs("upload", str(FIGURE8), "--connect", f"udpin:127.0.0.1:{port}", *FIRST_HEARTBEAT)
         out = session(port, [(r"Received \d+ parameters", "param show MIS_CRUISE_SPD"),
                              (1.0, "param set MIS_CRUISE_SPD 1.5"), (1.0, "param show MIS_CRUISE_SPD"),
                              (1.0, "arm throttle"), (2.0, "long MISSION_START"), (LANDED, "")], tmp_path,
@@ -82,7 +79,7 @@ def test_mavproxy_shows_and_sets_a_parameter_arms_and_long_mission_start_flies_t
 def test_mavproxy_do_set_mode_1_4_4_then_arm_starts_the_mission(tmp_path, instance):
     port = gcs_port(instance)
     with pair(instance, tmp_path / "logs", connect=False):
-        gcs("upload", str(FIGURE8), "--connect", f"udpin:127.0.0.1:{port}", *STARTING)
+        gcs("upload", str(FIGURE8), "--connect", f"udpin:127.0.0.1:{port}", *FIRST_HEARTBEAT)
         out = session(port, [(1.0, "long DO_SET_MODE 1 4 4"), (2.0, "arm throttle"), (LANDED, "")], tmp_path,
                       modules=MODULES)
     assert "Got COMMAND_ACK: DO_SET_MODE: ACCEPTED" in out and "Mode MISSION" in out, out
