@@ -6,6 +6,8 @@ MAVProxy, its fence module loaded and watching the same SYS_STATUS, reports no "
 (it says so whenever the geofence health bit is clear, present or not) and a 3D GPS fix."""
 from __future__ import annotations
 
+import re
+
 from mavsdk.plugins.action import Action
 from mavsdk.plugins.mission_raw import MissionItem, MissionRaw, MissionRawResult
 from mavsdk.plugins.telemetry import FixType, Telemetry
@@ -46,7 +48,10 @@ def watch(telemetry, action, mission):
 
 def test_mavproxy_sees_no_fence_and_a_gps_fix(tmp_path, instance):
     with pair(instance, tmp_path):
-        out = mavproxy.session(14550 + 10 * instance, [(3.0, "status GPS_RAW_INT"), (1.0, "")], tmp_path,
+        out = mavproxy.session(14550 + 10 * instance, [(3.0, "status GPS_RAW_INT"), (1.0, "module list"),
+                                                       (r"^fence: ", "")], tmp_path,
                                modules=mavproxy.MODULES + ",fence")
-    assert "fence breach" not in out and "Unloading module fence" in out, out     # the module was there
+    # the module was there (its own line in "module list", not the "Unloading" it prints at
+    # exit, which a loaded machine can cut off when MAVProxy is killed) and said nothing
+    assert "fence breach" not in out and re.search(r"^fence: ", out, re.M), out
     assert "fix_type : 3" in out and "satellites_visible : 10" in out, out
