@@ -15,6 +15,7 @@ import time
 from dataclasses import dataclass, field
 from pathlib import Path
 
+from quadlib import forkserver
 from quadlib.simlink import fc_port, gcs_port, sim_port
 
 MAX_INSTANCE = 4000
@@ -24,6 +25,9 @@ MAX_INSTANCE = 4000
 FIRST_FLY_INSTANCE = 0
 FIRST_CAMPAIGN_INSTANCE = 100
 READY_TIMEOUT_S = 300.0
+# what a fork server imports and warms for the pairs it forks (quadlib.forkserver; its children
+# then start in milliseconds): the simulator's and the flight controller's code and kernels
+PRELOAD = ("sitl.server", "sitl.kernel:warm_up", "fc.autopilot:warm_up")
 
 
 def ports(instance: int) -> tuple[int, int, int]:
@@ -173,8 +177,7 @@ class Pair:
         # "fc: instance 3: cannot listen on ..." starts alike and must not count as ready
         for cmd, prefix, banner in ((sim, "sitl: ", f"sitl: instance {self.instance} on "),
                                     (fc, "fc: ", f"fc: instance {self.instance}, ")):
-            proc = subprocess.Popen(cmd, stdout=subprocess.DEVNULL, stderr=subprocess.PIPE, text=True,
-                                    env=env, start_new_session=True)
+            proc = forkserver.spawn(cmd[2], cmd[3:], env)   # forked by $QUADTUNE_FORKSERVER's server if set
             self.procs.append(proc)
             self.stderr.append(_Tail(proc, banner, echo=self.echo, prefix=prefix))
         deadline = time.monotonic() + ready_timeout_s

@@ -3,6 +3,7 @@ and waiting on a child process through Ctrl-C (gcs, harness)."""
 from __future__ import annotations
 
 import os
+import select
 import sys
 import signal
 import threading
@@ -18,10 +19,27 @@ def on_stop(stop, with_parent: bool) -> None:
         exit_with_parent(stop)
 
 
+# the process that asked for us when that is not our parent: a fork server's child (quadlib.forkserver)
+LAUNCHER: int | None = None
+
+
 def exit_with_parent(stop, period_s: float = 0.5) -> None:
-    """Call ``stop()`` once the process that started us is gone (we are re-parented),
-    so a killed ground station leaves no orphan simulator or flight controller."""
+    """Call ``stop()`` once the process that started us is gone (we are re-parented; or,
+    forked by a fork server, the process that asked it), so a killed ground station leaves
+    no orphan simulator or flight controller."""
     parent = os.getppid()
+    if LAUNCHER is not None:
+        try:
+            gone = os.pidfd_open(LAUNCHER)      # readable once it has ended
+        except ProcessLookupError:
+            gone = None
+
+        def watch_launcher():
+            if gone is not None:
+                select.select([gone], [], [])
+            stop()
+        threading.Thread(target=watch_launcher, daemon=True, name="exit-with-parent").start()
+        return
 
     def watch():
         while os.getppid() == parent:

@@ -1,9 +1,13 @@
 """Session set-up: compile (or load from numba's cache) the simulator's and the flight
 controller's kernels once per session (each pytest-xdist worker is one; the first compiles,
 the other loads its cache or compiles alongside), before any test starts a process that
-would otherwise compile them on its own first start. And Ctrl-C reaches the processes the tests start."""
+would otherwise compile them on its own first start; and a fork server per worker
+(quadlib.forkserver, named in $QUADTUNE_FORKSERVER), from which the simulators and flight
+controllers the tests and their ``gcs`` commands start are forked instead of each importing
+numba and scipy anew. And Ctrl-C reaches the processes the tests start."""
 from __future__ import annotations
 
+import os
 import signal
 
 import pytest
@@ -16,6 +20,26 @@ if signal.getsignal(signal.SIGINT) is signal.SIG_IGN:
     signal.signal(signal.SIGINT, signal.default_int_handler)
 
 
+_server = None
+
+
+def pytest_configure(config):
+    """Each process that runs tests (an xdist worker, or pytest itself with -n 0) starts one."""
+    global _server
+    if getattr(config.option, "numprocesses", None) and not hasattr(config, "workerinput"):
+        return                                   # xdist's controller runs no test
+    from gcs.processes import PRELOAD
+    from quadlib import forkserver
+
+    _server = forkserver.Server(list(PRELOAD), env={**os.environ, "PYTHONUNBUFFERED": "1"})
+    os.environ[forkserver.ENV_VAR] = _server.path
+
+
+def pytest_unconfigure(config):
+    if _server is not None:
+        _server.stop()
+
+
 @pytest.fixture(scope="session", autouse=True)
 def compiled_kernels():
     from fc import autopilot
@@ -23,6 +47,8 @@ def compiled_kernels():
 
     kernel.warm_up()
     autopilot.warm_up()
+    if _server is not None:
+        assert _server.ready(), "the fork server did not start (python -m quadlib.forkserver)"
 
 
 @pytest.fixture

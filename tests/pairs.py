@@ -4,19 +4,22 @@ from __future__ import annotations
 import contextlib
 import os
 import subprocess
-import sys
 import threading
 
 from gcs.link import Link
 from gcs.processes import claim_instance
+from quadlib import forkserver
 from tests.missions import figure8_items, hop_items  # noqa: F401  (re-exported: tests import them from here)
 
 ENV = {**os.environ, "PYTHONUNBUFFERED": "1"}
+# for a process whose pairs a test finds by their parent pid (a campaign it kills, a Dask worker):
+# without the suite's fork server, they are its own children
+OWN_CHILDREN_ENV = {k: v for k, v in os.environ.items() if k != forkserver.ENV_VAR}
 
 
-def spawn(module: str, *args: str) -> subprocess.Popen:
-    return subprocess.Popen([sys.executable, "-m", module, *args], stdout=subprocess.DEVNULL,
-                            stderr=subprocess.PIPE, text=True, env=ENV)
+def spawn(module: str, *args: str):
+    """``python -m MODULE ARGS`` (a subprocess.Popen, or forked by the suite's fork server: conftest)."""
+    return forkserver.spawn(module, args, ENV)
 
 
 def stop(proc: subprocess.Popen) -> str:

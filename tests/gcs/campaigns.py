@@ -8,6 +8,8 @@ import sys
 import time
 from pathlib import Path
 
+from tests.pairs import OWN_CHILDREN_ENV
+
 MISSION = """home: {latitude_deg: 43.5867, longitude_deg: 13.5150, altitude_amsl_m: 100.0}
 start_m: [1.0, 0.0]
 takeoff_altitude_m: 1.0
@@ -19,7 +21,7 @@ ARGS = ("--controller", "pid", "--particles", "3", "--iterations", "3", "--seed"
 
 def tune(mission, out, *extra, wait=True):
     cmd = [sys.executable, "-m", "gcs", "tune", *ARGS, "--mission", str(mission), "--out", str(out), *extra]
-    proc = subprocess.Popen(cmd, stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True)
+    proc = subprocess.Popen(cmd, stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True, env=OWN_CHILDREN_ENV)
     if not wait:
         return proc
     stdout, stderr = proc.communicate(timeout=600)

@@ -18,6 +18,7 @@ import pytest
 
 from tests.gcs.campaigns import children, records, result, robust_args, trials, tune, wait_for_trials
 from tests.gcs.campaigns import free_port as _free_port
+from tests.pairs import OWN_CHILDREN_ENV
 from tests.paths import FIGURE8, ROOT
 
 CONNECT_PROMISE_S = 10.0      # README: "a scheduler that cannot be reached within 10 s gets ..."
@@ -30,7 +31,7 @@ class Cluster:
         """Processes run in ``cwd``, so ``python -m`` imports a quadtune found there first."""
         self.address = f"tcp://127.0.0.1:{_free_port()}"
         port = self.address.rsplit(":", 1)[1]
-        quiet = dict(cwd=cwd, stdout=subprocess.DEVNULL, stderr=subprocess.DEVNULL)
+        quiet = dict(cwd=cwd, stdout=subprocess.DEVNULL, stderr=subprocess.DEVNULL, env=OWN_CHILDREN_ENV)
         self.scheduler = subprocess.Popen([sys.executable, "-m", "distributed.cli.dask_scheduler", "--host",
                                            "127.0.0.1", "--port", port, "--no-dashboard"], **quiet)
         self.workers = [subprocess.Popen([sys.executable, "-m", "distributed.cli.dask_worker", self.address,

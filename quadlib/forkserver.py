@@ -1,0 +1,386 @@
+"""A fork server: one process that has imported and warmed the simulator's and the flight
+controller's code once, and forks a child for each ``python -m MODULE ARGS`` it is asked for.
+Each of those processes otherwise pays about 1.6 s of imports (numba, scipy, numpy; the
+README's Speed section) before it listens; a forked one listens in milliseconds.
+
+The server, ``python -m quadlib.forkserver SOCKET PRELOAD...`` (PRELOAD: ``module`` to import
+or ``module:function`` to call, once), listens on the Unix socket SOCKET in a private
+directory. Per connection it reads one request (JSON: module, args, cwd, environment, the
+asker's pid; the child's stdin, stdout and stderr as file descriptors alongside), forks, and
+answers the child's pid with a pidfd for it; when the child ends it writes the exit status
+(as ``subprocess.Popen.returncode``) and closes. A request from another interpreter, another
+quadtune tree, or with another import-time environment (``PYTHON*``, ``NUMBA_*``) is refused
+with one line: what the child has imported would not be what the asker would run. The server stops when its
+stdin closes (whoever started it is gone) or on SIGTERM, after stopping its children.
+
+``spawn(module, args, env)`` is the client: a child of the server named by
+``$QUADTUNE_FORKSERVER`` (or the one given) when it accepts, else a ``subprocess.Popen`` of
+``python -m MODULE ARGS``; both have what our callers use of Popen (pid, args, stderr, poll,
+wait, send_signal, terminate, kill, communicate)."""
+from __future__ import annotations
+
+import importlib
+import json
+import os
+import runpy
+import select
+import selectors
+import shutil
+import signal
+import socket
+import struct
+import subprocess
+import sys
+import tempfile
+import threading
+import time
+import traceback
+
+from quadlib import lifecycle
+
+ENV_VAR = "QUADTUNE_FORKSERVER"   # a server's socket path: spawn() and the processes it starts use it
+READY = "forkserver: ready"       # the server's one stdout line, once imported and listening
+_HEADER = struct.Struct("!I")     # a message: its length, then JSON
+_MAX_REQUEST = 1 << 20
+STOP_GRACE_S = 5.0                # stopping: SIGTERM, this long, then SIGKILL
+CODE = os.path.dirname(os.path.dirname(os.path.abspath(lifecycle.__file__)))   # the quadtune tree we run
+
+
+def _import_env(env: dict) -> dict:
+    """The part of an environment that decides what an import does (numba's switches,
+    Python's paths and flags); PYTHONUNBUFFERED only sets the streams, which the child reopens."""
+    return {k: v for k, v in env.items() if k.startswith(("PYTHON", "NUMBA_")) and k != "PYTHONUNBUFFERED"}
+
+
+# ---- the server ----
+
+def _recv_exact(conn: socket.socket, n: int) -> bytes:
+    data = b""
+    while len(data) < n:
+        chunk = conn.recv(n - len(data))
+        if not chunk:
+            raise ConnectionError("closed")
+        data += chunk
+    return data
+
+
+def _send(conn: socket.socket, obj, fds=()) -> None:
+    body = json.dumps(obj).encode()
+    msg = _HEADER.pack(len(body)) + body
+    if fds:
+        socket.send_fds(conn, [msg], list(fds))
+    else:
+        conn.sendall(msg)
+
+
+def _read_request(conn: socket.socket) -> tuple[dict, list[int]]:
+    head, fds, _, _ = socket.recv_fds(conn, _HEADER.size, 3)
+    try:
+        head += _recv_exact(conn, _HEADER.size - len(head))
+        (n,) = _HEADER.unpack(head)
+        if n > _MAX_REQUEST:
+            raise ValueError(f"request of {n} bytes")
+        req = json.loads(_recv_exact(conn, n))
+        if not (isinstance(req, dict) and isinstance(req.get("module"), str) and len(fds) == 3
+                and isinstance(req.get("args"), list) and all(isinstance(a, str) for a in req["args"])
+                and isinstance(req.get("env"), dict) and isinstance(req.get("cwd"), str)
+                and isinstance(req.get("parent"), int)):
+            raise ValueError("malformed request")
+        return req, fds
+    except BaseException:
+        for fd in fds:
+            os.close(fd)
+        raise
+
+
+def _child(req: dict, fds: list[int], close: list) -> None:
+    """In the forked child: become ``python -m MODULE ARGS`` in its own session; never returns.
+    ``close``: the server's sockets, selector and other children's pidfds."""
+    code = 1
+    try:
+        for c in close:
+            c.close() if hasattr(c, "close") else os.close(c)
+        signal.set_wakeup_fd(-1)
+        for sig in (signal.SIGTERM, signal.SIGINT, signal.SIGCHLD):
+            signal.signal(sig, signal.SIG_DFL)
+        os.setsid()
+        for target, fd in enumerate(fds):
+            os.dup2(fd, target)
+            os.close(fd)
+        os.chdir(req["cwd"])
+        os.environ.clear()
+        os.environ.update(req["env"])
+        sys.path[0] = req["cwd"]                 # as `python -m` puts it
+        lifecycle.LAUNCHER = req["parent"]       # --exit-with-parent watches the asker, not us
+        sys.argv = [req["module"], *req["args"]]
+        runpy.run_module(req["module"], run_name="__main__", alter_sys=True)
+        code = 0
+    except SystemExit as exc:
+        code = exc.code if isinstance(exc.code, int) else (0 if exc.code is None else 1)
+        if not isinstance(exc.code, (int, type(None))):
+            print(exc.code, file=sys.stderr)
+    except BaseException:
+        traceback.print_exc()
+    finally:
+        lifecycle.exit_now(code)
+
+
+def serve(path: str, preload: list[str]) -> int:
+    for spec in preload:
+        name, _, fn = spec.partition(":")
+        module = importlib.import_module(name)
+        if fn:
+            getattr(module, fn)()
+    if threading.active_count() != 1:   # forking a process with threads copies their locks, held
+        print(f"forkserver: {threading.active_count()} threads after the preload; not serving", file=sys.stderr)
+        return 1
+    mine = {"executable": sys.executable, "env": _import_env(os.environ), "code": CODE}
+    listener = socket.socket(socket.AF_UNIX, socket.SOCK_STREAM)
+    listener.bind(path)
+    listener.listen(64)
+    wake_r, wake_w = socket.socketpair()
+    wake_w.setblocking(False)
+    signal.set_wakeup_fd(wake_w.fileno())
+    signal.signal(signal.SIGTERM, lambda *_: None)   # the wake-up socket says it
+    signal.signal(signal.SIGINT, signal.SIG_IGN)     # a terminal's Ctrl-C is for whoever started us
+    sel = selectors.DefaultSelector()
+    sel.register(listener, selectors.EVENT_READ, "accept")
+    sel.register(sys.stdin, selectors.EVENT_READ, "stop")
+    sel.register(wake_r, selectors.EVENT_READ, "stop")
+    children: dict[int, tuple[int, socket.socket]] = {}   # pidfd -> (pid, the asker's connection)
+
+    def reap(pidfd: int) -> None:
+        pid, conn = children.pop(pidfd)
+        sel.unregister(pidfd)
+        _, status = os.waitpid(pid, 0)
+        try:
+            _send(conn, {"returncode": os.waitstatus_to_exitcode(status)})
+        except OSError:
+            pass                                        # the asker is gone
+        conn.close()
+        os.close(pidfd)
+
+    print(READY, flush=True)
+    stopping = False
+    while not stopping:
+        for key, _ in sel.select():
+            if key.data == "stop":
+                stopping = True
+            elif key.data == "child":
+                reap(key.fd)
+            else:
+                conn, _ = listener.accept()
+                conn.settimeout(5.0)
+                try:
+                    req, fds = _read_request(conn)
+                except (OSError, ValueError, ConnectionError) as exc:
+                    try:
+                        _send(conn, {"refused": f"bad request: {exc}"})
+                    except OSError:
+                        pass
+                    conn.close()
+                    continue
+                why = None
+                if req.get("executable") != mine["executable"]:
+                    why = f"interpreter {req.get('executable')!r} is not the server's {mine['executable']!r}"
+                elif req.get("code") != mine["code"]:
+                    why = f"quadtune from {req.get('code')!r}, not the server's {mine['code']!r}"
+                elif _import_env(req["env"]) != mine["env"]:
+                    diff = sorted(set(_import_env(req["env"]).items()) ^ set(mine["env"].items()))
+                    why = f"environment differs in {', '.join(sorted({k for k, _ in diff}))}"
+                if why:
+                    for fd in fds:
+                        os.close(fd)
+                    _send(conn, {"refused": why})
+                    conn.close()
+                    continue
+                sys.stdout.flush()
+                sys.stderr.flush()
+                try:
+                    pid = os.fork()
+                except OSError as exc:
+                    pid = -1
+                    _send(conn, {"refused": f"fork: {exc}"})
+                if pid == 0:
+                    _child(req, fds, [sel, listener, wake_r, wake_w, *children, *(c for _, c in children.values()), conn])
+                for fd in fds:
+                    os.close(fd)
+                if pid < 0:
+                    conn.close()
+                    continue
+                pidfd = os.pidfd_open(pid)
+                try:
+                    _send(conn, {"pid": pid}, [pidfd])
+                except OSError:
+                    pass
+                children[pidfd] = (pid, conn)
+                sel.register(pidfd, selectors.EVENT_READ, "child")
+    for pidfd in list(children):
+        signal.pidfd_send_signal(pidfd, signal.SIGTERM)
+    end = time.monotonic() + STOP_GRACE_S
+    while children:
+        ready = sel.select(timeout=max(0.0, end - time.monotonic()))
+        for key, _ in ready:
+            if key.data == "child":
+                reap(key.fd)
+        if not ready and time.monotonic() >= end:
+            for pidfd in list(children):
+                signal.pidfd_send_signal(pidfd, signal.SIGKILL)
+            end = float("inf")
+    listener.close()
+    return 0
+
+
+# ---- the client ----
+
+class Child:
+    """A process forked by the server: what our callers use of subprocess.Popen."""
+
+    def __init__(self, conn: socket.socket, pid: int, pidfd: int, args: list[str], stderr):
+        self._conn, self._pidfd = conn, pidfd
+        self.pid, self.args, self.stderr = pid, args, stderr
+        self.returncode: int | None = None
+        self._reader: threading.Thread | None = None
+        self._err = ""
+
+    def _status(self, timeout_s: float | None) -> bool:
+        if self.returncode is not None:
+            return True
+        if not select.select([self._conn], [], [], timeout_s)[0]:
+            return False
+        try:
+            self.returncode = int(_recv_message(self._conn)["returncode"])
+        except (OSError, ConnectionError, KeyError, ValueError, TypeError):
+            # the server died before it could tell: wait for the child itself, status unknown
+            select.select([self._pidfd], [], [], timeout_s)
+            self.returncode = 255
+        self._conn.close()
+        os.close(self._pidfd)
+        return True
+
+    def poll(self) -> int | None:
+        self._status(0)
+        return self.returncode
+
+    def wait(self, timeout: float | None = None) -> int:
+        if not self._status(timeout):
+            raise subprocess.TimeoutExpired(self.args, timeout)
+        return self.returncode
+
+    def send_signal(self, sig: int) -> None:
+        if self.poll() is None:
+            try:
+                signal.pidfd_send_signal(self._pidfd, sig)
+            except ProcessLookupError:
+                pass
+
+    def terminate(self) -> None:
+        self.send_signal(signal.SIGTERM)
+
+    def kill(self) -> None:
+        self.send_signal(signal.SIGKILL)
+
+    def communicate(self, timeout: float | None = None) -> tuple[None, str]:
+        """(None, all of stderr), once the child has ended; TimeoutExpired after ``timeout``
+        (call again to go on waiting, as with Popen)."""
+        if self._reader is None:
+            def read():
+                self._err = self.stderr.read()
+                self.stderr.close()
+            self._reader = threading.Thread(target=read, daemon=True)
+            self._reader.start()
+        end = None if timeout is None else time.monotonic() + timeout
+        self._reader.join(timeout)
+        if self._reader.is_alive():
+            raise subprocess.TimeoutExpired(self.args, timeout)
+        self.wait(None if end is None else max(0.0, end - time.monotonic()))
+        return None, self._err
+
+
+def _recv_message(conn: socket.socket) -> dict:
+    (n,) = _HEADER.unpack(_recv_exact(conn, _HEADER.size))
+    return json.loads(_recv_exact(conn, n))
+
+
+def _ask(path: str, module: str, args: list[str], env: dict):
+    """A Child of the server at ``path``, or None if there is none or it refuses (why on stderr)."""
+    conn = socket.socket(socket.AF_UNIX, socket.SOCK_STREAM)
+    conn.settimeout(10.0)
+    err_r, err_w = os.pipe()
+    devnull = os.open(os.devnull, os.O_RDWR)
+    try:
+        conn.connect(path)
+        _send(conn, {"module": module, "args": list(args), "env": dict(env), "cwd": os.getcwd(),
+                     "parent": os.getpid(), "executable": sys.executable, "code": CODE},
+              [devnull, devnull, err_w])
+        head, fds, _, _ = socket.recv_fds(conn, _HEADER.size, 1)
+        head += _recv_exact(conn, _HEADER.size - len(head))
+        (n,) = _HEADER.unpack(head)
+        answer = json.loads(_recv_exact(conn, n))
+    except (OSError, ConnectionError, ValueError):
+        conn.close()
+        os.close(err_r)
+        return None
+    finally:
+        os.close(err_w)
+        os.close(devnull)
+    if "pid" not in answer or len(fds) != 1:   # refused (answer["refused"] says why): the usual way
+        for fd in fds:
+            os.close(fd)
+        conn.close()
+        os.close(err_r)
+        return None
+    conn.settimeout(None)
+    return Child(conn, int(answer["pid"]), fds[0], [sys.executable, "-m", module, *args],
+                 open(err_r, "r", encoding="utf-8", errors="replace"))
+
+
+def spawn(module: str, args, env: dict, server: str | None = None):
+    """``python -m MODULE ARGS`` with stdout to /dev/null and stderr a text pipe: forked by the
+    server at ``server`` (default ``$QUADTUNE_FORKSERVER``) when one accepts, else a new
+    interpreter (subprocess.Popen)."""
+    path = server or os.environ.get(ENV_VAR)
+    child = _ask(path, module, list(args), env) if path else None
+    if child is not None:
+        return child
+    return subprocess.Popen([sys.executable, "-m", module, *args], stdout=subprocess.DEVNULL,
+                            stderr=subprocess.PIPE, text=True, env=env, start_new_session=True)
+
+
+class Server:
+    """A server of our own, started by ``start`` (it imports while we go on) and stopped by
+    ``stop`` (or when this process ends: its stdin closes)."""
+
+    def __init__(self, preload: list[str], env: dict | None = None):
+        self._dir = tempfile.mkdtemp(prefix="quadtune-fork-")
+        self.path = os.path.join(self._dir, "socket")
+        self.proc = subprocess.Popen([sys.executable, "-m", "quadlib.forkserver", self.path, *preload],
+                                     stdin=subprocess.PIPE, stdout=subprocess.PIPE, text=True,
+                                     env=env, start_new_session=True)
+        self._ready: bool | None = None
+
+    def ready(self, timeout_s: float = 120.0) -> bool:
+        """True once it listens (False if it died or took longer, and from then on)."""
+        if self._ready is None:
+            if self.proc.poll() is None and select.select([self.proc.stdout], [], [], timeout_s)[0]:
+                self._ready = self.proc.stdout.readline().strip() == READY
+            else:
+                self._ready = False
+        return self._ready and self.proc.poll() is None
+
+    def stop(self) -> None:
+        if self.proc.poll() is None:
+            self.proc.stdin.close()
+            try:
+                self.proc.wait(timeout=STOP_GRACE_S + 5)
+            except subprocess.TimeoutExpired:
+                self.proc.kill()
+                self.proc.wait()
+        shutil.rmtree(self._dir, ignore_errors=True)
+
+
+if __name__ == "__main__":
+    if len(sys.argv) < 2:
+        print("usage: python -m quadlib.forkserver SOCKET [MODULE[:FUNCTION]]...", file=sys.stderr)
+        sys.exit(2)
+    sys.exit(serve(sys.argv[1], sys.argv[2:]))

@@ -1,0 +1,143 @@
+"""GIVEN the fork server (quadlib.forkserver; the suite runs one per worker, tests/conftest.py)
+THEN a simulator and flight controller forked from it are what ``python -m`` would start: they
+listen, fly the figure-8 to the in-process harness's bits (tests/fc/test_autopilot_flights.py
+does so on every pair), end with the status subprocess would report, and follow their asker
+out with --exit-with-parent; a request it must not serve (another import environment) gets a
+plain process, and a malformed one a refusal while the server goes on serving."""
+from __future__ import annotations
+
+import json
+import os
+import signal
+import socket
+import subprocess
+import sys
+import time
+from pathlib import Path
+
+import pytest
+from pymavlink import mavutil
+
+from gcs.processes import PRELOAD
+from quadlib import forkserver
+from quadlib.simlink import gcs_port
+from tests.pairs import ENV, pair, spawn, stop
+
+
+def parent_of(pid: int) -> int:
+    return int(Path(f"/proc/{pid}/stat").read_text().rsplit(")", 1)[1].split()[1])
+
+
+def server_pid() -> int:
+    """The suite's server: the one process whose socket is $QUADTUNE_FORKSERVER (our child)."""
+    path = os.environ[forkserver.ENV_VAR]
+    for entry in Path("/proc").iterdir():
+        if entry.name.isdigit():
+            try:
+                if path.encode() in (entry / "cmdline").read_bytes():
+                    return int(entry.name)
+            except OSError:
+                continue
+    raise AssertionError(f"no process serves {path}")
+
+
+def test_a_forked_pair_is_the_servers_child_answers_mavlink_and_stops_as_popen_says(tmp_path, instance):
+    with pair(instance, tmp_path) as (link, sim, fc):
+        assert isinstance(fc, forkserver.Child) and isinstance(sim, forkserver.Child)
+        assert parent_of(fc.pid) == parent_of(sim.pid) == server_pid()
+        hb = link.conn.recv_match(type="HEARTBEAT", blocking=True, timeout=10)
+        assert hb is not None and hb.autopilot == mavutil.mavlink.MAV_AUTOPILOT_PX4
+        assert fc.poll() is None
+    # tests.pairs.pair stopped both with SIGTERM: their handlers end the loop, exit 0, and say so
+    assert fc.returncode == 0 and sim.returncode == 0
+
+
+def test_a_killed_child_reports_the_signal_as_subprocess_does(tmp_path, instance):
+    fc = spawn("fc", "--instance", str(instance), "--log-dir", str(tmp_path))
+    assert fc.stderr.readline().startswith(f"fc: instance {instance}, ")
+    with pytest.raises(subprocess.TimeoutExpired):
+        fc.wait(timeout=0.2)
+    fc.kill()
+    assert fc.wait(timeout=10) == -signal.SIGKILL
+    fc.kill()                                   # ended and reaped: nothing to signal, no error
+    assert stop(fc) == ""
+
+
+def test_another_import_environment_gets_a_plain_python(tmp_path, instance):
+    env = {**ENV, "NUMBA_OPT": "1"}           # numba read it at import: a fork would not honour it
+    fc = forkserver.spawn("fc", ["--instance", str(instance), "--log-dir", str(tmp_path)], env)
+    try:
+        assert isinstance(fc, subprocess.Popen) and parent_of(fc.pid) == os.getpid()
+        assert fc.stderr.readline().startswith(f"fc: instance {instance}, ")
+    finally:
+        err = stop(fc)
+    assert "fc: stopped after 0 flights" in err
+
+
+@pytest.mark.parametrize("send", [b"\xff\xff\xff\xff", b"\x00\x00\x00\x05nope!", b"\x00\x00"],
+                         ids=["huge", "no-fds", "cut-short"])
+def test_a_malformed_request_is_refused_and_the_server_goes_on(send, tmp_path, instance):
+    with socket.socket(socket.AF_UNIX, socket.SOCK_STREAM) as s:
+        s.settimeout(15)
+        s.connect(os.environ[forkserver.ENV_VAR])
+        s.sendall(send)
+        s.shutdown(socket.SHUT_WR)
+        answer = s.recv(4096)
+    assert b'"refused": "bad request' in answer, answer
+    fc = spawn("fc", "--instance", str(instance), "--log-dir", str(tmp_path))
+    try:
+        assert isinstance(fc, forkserver.Child) and fc.stderr.readline().startswith(f"fc: instance {instance}, ")
+    finally:
+        stop(fc)
+
+
+LAUNCHER = """
+import sys, time
+from quadlib import forkserver
+fc = forkserver.spawn("fc", ["--instance", sys.argv[1], "--log-dir", sys.argv[2], "--exit-with-parent"],
+                      dict(__import__("os").environ))
+print(type(fc).__name__, fc.pid, flush=True)
+print(fc.stderr.readline(), end="", flush=True)
+time.sleep(600)
+"""
+
+
+def test_exit_with_parent_follows_the_process_that_asked_not_the_server(tmp_path, instance):
+    launcher = subprocess.Popen([sys.executable, "-c", LAUNCHER, str(instance), str(tmp_path)],
+                                stdout=subprocess.PIPE, text=True, env=ENV)
+    try:
+        kind, pid = launcher.stdout.readline().split()
+        assert kind == "Child" and parent_of(int(pid)) == server_pid()
+        assert launcher.stdout.readline().startswith(f"fc: instance {instance}, ")
+    finally:
+        launcher.kill()
+        launcher.wait()
+    end = time.monotonic() + 10
+    while time.monotonic() < end and Path(f"/proc/{pid}").exists():
+        time.sleep(0.05)
+    assert not Path(f"/proc/{pid}").exists(), "the FC outlived the ground station that launched it"
+
+
+def test_a_stopped_server_stops_its_children_first(tmp_path, instance):
+    server = forkserver.Server(list(PRELOAD), env=ENV)
+    try:
+        assert server.ready()
+        fc = forkserver.spawn("fc", ["--instance", str(instance), "--log-dir", str(tmp_path)], ENV, server.path)
+        assert isinstance(fc, forkserver.Child) and parent_of(fc.pid) == server.proc.pid
+        assert fc.stderr.readline().startswith(f"fc: instance {instance}, ")
+    finally:
+        server.stop()
+    assert server.proc.returncode == 0
+    assert fc.wait(timeout=1) == 0 and "fc: stopped after 0 flights" in stop(fc)   # SIGTERM'd, in its own way
+    assert not Path(server.path).parent.exists()
+
+
+def test_no_server_or_a_stale_socket_path_gives_a_plain_python(tmp_path, instance):
+    fc = forkserver.spawn("fc", ["--instance", str(instance), "--log-dir", str(tmp_path)], ENV,
+                          str(tmp_path / "no-such-socket"))
+    try:
+        assert isinstance(fc, subprocess.Popen)
+        assert fc.stderr.readline().startswith(f"fc: instance {instance}, ")
+    finally:
+        stop(fc)
+    assert json.dumps(fc.args[1:3]) == '["-m", "fc"]'
