@@ -6,6 +6,8 @@
   fly      fly a mission and print IAE, ISE, ITAE, ITSE (launches its own pair by default)
   tune     tuning campaign (PSO, CMA-ES, Optuna): repeated missions on parallel pairs, resumable
   report   compare finished flights or campaigns (Markdown table, overlaid figures)
+  forkserver  keep sitl's and fc's code loaded: each pair a command starts with
+           QUADTUNE_FORKSERVER exported is forked from it in milliseconds
   reproduce  the paper's comparison end to end (15 campaigns, robustness, tables, figures),
            or --check: re-fly the committed seed-0 best gains against the committed table
 
@@ -311,6 +313,32 @@ def cmd_bench(args) -> int:
     return wait_through_interrupt(subprocess.Popen([sys.executable, "-m", "harness.bench", *rest]))
 
 
+def cmd_forkserver(args) -> int:
+    import shutil
+    import tempfile
+
+    from gcs.processes import PRELOAD
+    from quadlib import forkserver
+
+    made = None
+    path = args.socket
+    if path is None:
+        made = tempfile.mkdtemp(prefix="quadtune-fork-")
+        path = os.path.join(made, "socket")
+    elif os.path.exists(path):
+        print(f"gcs: {path} exists: another fork server's socket, or remove it", file=sys.stderr)
+        return EXIT_USAGE
+
+    def announce(_):
+        print(f"export {forkserver.ENV_VAR}={path}\n(its pairs start in milliseconds in every shell that "
+              f"exports that; Ctrl-C stops it)", flush=True)
+    try:
+        return forkserver.serve(path, list(PRELOAD), watch_stdin=False, announce=announce)
+    finally:
+        if made is not None:
+            shutil.rmtree(made, ignore_errors=True)
+
+
 def cmd_report(args) -> int:
     from gcs import report
 
@@ -483,6 +511,14 @@ def parser() -> argparse.ArgumentParser:
     s.add_argument("runs", nargs="+", metavar="DIR", help="folders of gcs fly (summary.json) or gcs tune (best/)")
     s.add_argument("--out", default="runs/report", metavar="DIR", help="where report.md and the figures go")
     s.set_defaults(func=cmd_report)
+
+    s = command("forkserver", "keep the simulator's and flight controller's code loaded in one process: "
+                              "every pair a gcs command (or `python -m` caller of quadlib.forkserver.spawn) starts "
+                              "while QUADTUNE_FORKSERVER names its socket is forked from it in milliseconds, not "
+                              "started in a new interpreter (~1.6 s each)")
+    s.add_argument("--socket", metavar="PATH", help="the Unix socket to listen on (default: a new private "
+                                                    "directory's); printed as the line to export")
+    s.set_defaults(func=cmd_forkserver)
 
     s = command("bench", "what the system costs, against its own floor (README Speed): python -m harness.bench")
     s.add_argument("bench_args", nargs=argparse.REMAINDER, metavar="...",

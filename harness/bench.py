@@ -367,14 +367,34 @@ def loopback_handover(rounds: int = 24000, batches: int = 5) -> list[float]:
                 proc.join(10)
 
 
-def fly_phases(mission_path: str, controller: str, repeat: int, out: Path) -> dict:
+def fly_phases(mission_path: str, controller: str, repeat: int, out: Path, forked: bool = False) -> dict:
     """`python -m gcs fly` end to end, as a user types it (a new interpreter each time, after
     one run that warms the caches): command seconds from start to exit (summary, CSV and
-    figures written), and the phases the command records in timing.json."""
+    figures written), and the phases the command records in timing.json. ``forked``: with a
+    fork server of its own exported (`gcs forkserver`), as a user who flies again and again."""
+    from gcs.processes import PRELOAD
+    from quadlib import forkserver
+
+    env = dict(os.environ)
+    server = forkserver.Server(list(PRELOAD), env=env) if forked else None
+    if server is not None:
+        if not server.ready():
+            server.stop()
+            raise BenchError("the fork server did not start (python -m quadlib.forkserver)")
+        env[forkserver.ENV_VAR] = server.path
+    try:
+        return _fly_runs(mission_path, controller, repeat, out / ("fly-forked" if forked else "fly"), env)
+    finally:
+        if server is not None:
+            server.stop()
+
+
+def _fly_runs(mission_path: str, controller: str, repeat: int, out: Path, env: dict) -> dict:
     import subprocess
 
     from quadlib.lifecycle import wait_through_interrupt
 
+    out.mkdir(parents=True, exist_ok=True)
     totals, phases, flights = [], [], []
     for k in range(repeat + 1):
         d = out / f"fly-{k}"
@@ -383,7 +403,7 @@ def fly_phases(mission_path: str, controller: str, repeat: int, out: Path) -> di
         with open(err, "w") as e:
             code = wait_through_interrupt(subprocess.Popen(
                 [sys.executable, "-m", "gcs", "fly", mission_path, "--controller", controller, "--out", str(d)],
-                stdout=subprocess.DEVNULL, stderr=e))
+                stdout=subprocess.DEVNULL, stderr=e, env=env))
         wall = time.perf_counter() - t0
         if code == 130:
             raise KeyboardInterrupt
@@ -539,6 +559,7 @@ def run(mission: Mission, controller: str = "smc", repeat: int = 3, campaign_mis
     }
     if scaling:
         result["fly"] = fly_phases(mission.source, controller, repeat, out)
+        result["fly_forked"] = fly_phases(mission.source, controller, repeat, out, forked=True)
         result["scaling"] = {"rates": rate_scaling(mission, controller, repeat, out),
                              "lengths": length_scaling(mission.source, controller, repeat, out),
                              "workers": worker_scaling(mission, controller, campaign_missions, repeat, out,
@@ -643,6 +664,10 @@ def table(r: dict) -> str:
         ph = r["fly"]["phases_s"]
         lines.append(f"{'gcs fly end to end':<34} {f(r['fly']['command_s'])} s (target <= 1.5): "
                      + ", ".join(f"{k.removesuffix('_s').replace('_', ' ')} {v['median']:.3f}" for k, v in ph.items()))
+    if "fly_forked" in r:
+        ph = r["fly_forked"]["phases_s"]
+        lines.append(f"{'  the pair forked (gcs forkserver)':<34} {f(r['fly_forked']['command_s'])} s: "
+                     + ", ".join(f"{k.removesuffix('_s').replace('_', ' ')} {v['median']:.3f}" for k, v in ph.items()))
     if "scaling" in r:
         sc = r["scaling"]
         for row in sc["rates"]:
@@ -670,8 +695,13 @@ def write_json(r: dict, path: Path) -> None:
 
 def main(argv=None) -> int:
     from gcs import missionfile
+    from quadlib import forkserver
     from quadlib.config import ConfigError
     from quadlib.params import CONTROLLERS
+
+    # every pair as a new interpreter starts it, whatever fork server the shell names;
+    # `gcs fly` with one is measured apart (fly_phases(forked=True), its own server)
+    os.environ.pop(forkserver.ENV_VAR, None)
 
     p = argparse.ArgumentParser(prog="python -m harness.bench", description=__doc__,
                                 formatter_class=argparse.RawDescriptionHelpFormatter)

@@ -125,7 +125,9 @@ def _child(req: dict, fds: list[int], close: list) -> None:
         lifecycle.exit_now(code)
 
 
-def serve(path: str, preload: list[str]) -> int:
+def serve(path: str, preload: list[str], watch_stdin: bool = True, announce=None) -> int:
+    """Serve on ``path`` until SIGTERM or SIGINT (or, with ``watch_stdin``, until stdin closes);
+    ``announce(line)`` once listening (default: READY on stdout)."""
     for spec in preload:
         name, _, fn = spec.partition(":")
         module = importlib.import_module(name)
@@ -137,15 +139,17 @@ def serve(path: str, preload: list[str]) -> int:
     mine = {"executable": sys.executable, "env": _import_env(os.environ), "code": CODE}
     listener = socket.socket(socket.AF_UNIX, socket.SOCK_STREAM)
     listener.bind(path)
+    os.chmod(path, 0o600)                           # ours alone: a request runs code as us
     listener.listen(64)
     wake_r, wake_w = socket.socketpair()
     wake_w.setblocking(False)
     signal.set_wakeup_fd(wake_w.fileno())
-    signal.signal(signal.SIGTERM, lambda *_: None)   # the wake-up socket says it
-    signal.signal(signal.SIGINT, signal.SIG_IGN)     # a terminal's Ctrl-C is for whoever started us
+    for sig in (signal.SIGTERM, signal.SIGINT):
+        signal.signal(sig, lambda *_: None)         # the wake-up socket says it
     sel = selectors.DefaultSelector()
     sel.register(listener, selectors.EVENT_READ, "accept")
-    sel.register(sys.stdin, selectors.EVENT_READ, "stop")
+    if watch_stdin:
+        sel.register(sys.stdin, selectors.EVENT_READ, "stop")
     sel.register(wake_r, selectors.EVENT_READ, "stop")
     children: dict[int, tuple[int, socket.socket]] = {}   # pidfd -> (pid, the asker's connection)
 
@@ -160,7 +164,7 @@ def serve(path: str, preload: list[str]) -> int:
         conn.close()
         os.close(pidfd)
 
-    print(READY, flush=True)
+    (announce or (lambda line: print(line, flush=True)))(READY)
     stopping = False
     while not stopping:
         for key, _ in sel.select():
@@ -228,6 +232,7 @@ def serve(path: str, preload: list[str]) -> int:
                 signal.pidfd_send_signal(pidfd, signal.SIGKILL)
             end = float("inf")
     listener.close()
+    os.unlink(path)
     return 0
 
 
@@ -302,6 +307,9 @@ def _recv_message(conn: socket.socket) -> dict:
     return json.loads(_recv_exact(conn, n))
 
 
+last_refusal: str | None = None   # why the last request was refused, if one was
+
+
 def _ask(path: str, module: str, args: list[str], env: dict):
     """A Child of the server at ``path``, or None if there is none or it refuses (why on stderr)."""
     conn = socket.socket(socket.AF_UNIX, socket.SOCK_STREAM)
@@ -324,7 +332,9 @@ def _ask(path: str, module: str, args: list[str], env: dict):
     finally:
         os.close(err_w)
         os.close(devnull)
-    if "pid" not in answer or len(fds) != 1:   # refused (answer["refused"] says why): the usual way
+    if "pid" not in answer or len(fds) != 1:   # refused: the usual way
+        global last_refusal
+        last_refusal = str(answer.get("refused", answer))
         for fd in fds:
             os.close(fd)
         conn.close()
@@ -351,9 +361,10 @@ class Server:
     """A server of our own, started by ``start`` (it imports while we go on) and stopped by
     ``stop`` (or when this process ends: its stdin closes)."""
 
-    def __init__(self, preload: list[str], env: dict | None = None):
-        self._dir = tempfile.mkdtemp(prefix="quadtune-fork-")
-        self.path = os.path.join(self._dir, "socket")
+    def __init__(self, preload: list[str], env: dict | None = None, path: str | None = None):
+        """``path``: the socket (its directory the caller's); default one in a new private directory."""
+        self._dir = None if path else tempfile.mkdtemp(prefix="quadtune-fork-")
+        self.path = path or os.path.join(self._dir, "socket")
         self.proc = subprocess.Popen([sys.executable, "-m", "quadlib.forkserver", self.path, *preload],
                                      stdin=subprocess.PIPE, stdout=subprocess.PIPE, text=True,
                                      env=env, start_new_session=True)
@@ -376,7 +387,8 @@ class Server:
             except subprocess.TimeoutExpired:
                 self.proc.kill()
                 self.proc.wait()
-        shutil.rmtree(self._dir, ignore_errors=True)
+        if self._dir is not None:
+            shutil.rmtree(self._dir, ignore_errors=True)
 
 
 if __name__ == "__main__":

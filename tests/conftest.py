@@ -8,7 +8,9 @@ numba and scipy anew. And Ctrl-C reaches the processes the tests start."""
 from __future__ import annotations
 
 import os
+import shutil
 import signal
+import tempfile
 
 import pytest
 
@@ -20,24 +22,32 @@ if signal.getsignal(signal.SIGINT) is signal.SIG_IGN:
     signal.signal(signal.SIGINT, signal.default_int_handler)
 
 
+# The fork server's socket is named in the environment now, before any test module (or a
+# conftest below, loaded first when its directory is what pytest was given) copies os.environ;
+# the server itself starts in pytest_configure, in each process that runs tests (an xdist
+# worker, or pytest with -n 0; a worker's own conftest names its own). Until it listens, and in
+# xdist's controller, which starts none, spawn() finds nothing there and starts a new interpreter.
+_SOCKET_DIR = tempfile.mkdtemp(prefix="quadtune-tests-fork-")
+os.environ["QUADTUNE_FORKSERVER"] = os.path.join(_SOCKET_DIR, "socket")
 _server = None
 
 
 def pytest_configure(config):
-    """Each process that runs tests (an xdist worker, or pytest itself with -n 0) starts one."""
     global _server
     if getattr(config.option, "numprocesses", None) and not hasattr(config, "workerinput"):
         return                                   # xdist's controller runs no test
     from gcs.processes import PRELOAD
     from quadlib import forkserver
 
-    _server = forkserver.Server(list(PRELOAD), env={**os.environ, "PYTHONUNBUFFERED": "1"})
-    os.environ[forkserver.ENV_VAR] = _server.path
+    assert forkserver.ENV_VAR == "QUADTUNE_FORKSERVER"
+    _server = forkserver.Server(list(PRELOAD), env={**os.environ, "PYTHONUNBUFFERED": "1"},
+                                path=os.environ[forkserver.ENV_VAR])
 
 
 def pytest_unconfigure(config):
     if _server is not None:
         _server.stop()
+    shutil.rmtree(_SOCKET_DIR, ignore_errors=True)
 
 
 @pytest.fixture(scope="session", autouse=True)

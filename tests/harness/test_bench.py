@@ -50,6 +50,11 @@ def test_bench_runs_at_a_tiny_size(tmp_path):
     assert fly["phases_s"]["flight_s"] == fly["summary_wall_time_s"]     # the flight phase is the flight's own
     assert fly["phases_s"]["summary_csv_figures_s"]["median"] > 0
     assert fly["phases_s"]["mission_and_pair_start_s"]["median"] > fly["phases_s"]["connect_params_upload_s"]["median"]
+    # and with a fork server (gcs forkserver): the same phases, the pair's start a fork, not two interpreters
+    forked = b["fly_forked"]
+    assert forked["command_s"]["n"] == 1 and set(forked["phases_s"]) == set(fly["phases_s"])
+    assert forked["phases_s"]["mission_and_pair_start_s"]["median"] < 0.5 * fly["phases_s"]["mission_and_pair_start_s"]["median"]
+    assert "the pair forked" in r.stdout
     # rates: the same flight, so control steps = flight time x control rate (one more at most, the landing's)
     rates = {(r["control_hz"], r["physics_hz"]): r for r in b["scaling"]["rates"]}
     assert set(rates) == {(250, 1000), (500, 1000), (1000, 1000), (250, 2000), (250, 4000)}

@@ -96,7 +96,7 @@ import sys, time
 from quadlib import forkserver
 fc = forkserver.spawn("fc", ["--instance", sys.argv[1], "--log-dir", sys.argv[2], "--exit-with-parent"],
                       dict(__import__("os").environ))
-print(type(fc).__name__, fc.pid, flush=True)
+print(type(fc).__name__, fc.pid, forkserver.last_refusal, flush=True)
 print(fc.stderr.readline(), end="", flush=True)
 time.sleep(600)
 """
@@ -106,8 +106,8 @@ def test_exit_with_parent_follows_the_process_that_asked_not_the_server(tmp_path
     launcher = subprocess.Popen([sys.executable, "-c", LAUNCHER, str(instance), str(tmp_path)],
                                 stdout=subprocess.PIPE, text=True, env=ENV)
     try:
-        kind, pid = launcher.stdout.readline().split()
-        assert kind == "Child" and parent_of(int(pid)) == server_pid()
+        kind, pid, why = launcher.stdout.readline().split(maxsplit=2)
+        assert kind == "Child" and parent_of(int(pid)) == server_pid(), why
         assert launcher.stdout.readline().startswith(f"fc: instance {instance}, ")
     finally:
         launcher.kill()

@@ -1,0 +1,100 @@
+"""GIVEN ``gcs forkserver`` running, as a user starts it, and its export line in the environment
+WHEN ``gcs fly`` and ``gcs launch`` start their pairs THEN the pairs are forked from it (its
+children, started in a fraction of a new interpreter's time) and fly the plain processes' bits;
+Ctrl-C stops it and its children; a socket path already there gets one line and status 2."""
+from __future__ import annotations
+
+import json
+import os
+import signal
+import subprocess
+import sys
+import time
+from pathlib import Path
+
+import pytest
+
+from quadlib import forkserver
+from quadlib.simlink import gcs_port
+from tests.pairs import OWN_CHILDREN_ENV
+from tests.paths import ROOT
+
+
+def children_of(pid: int) -> list[int]:
+    found = []
+    for entry in Path("/proc").iterdir():
+        if entry.name.isdigit():
+            try:
+                if int((entry / "stat").read_text().rsplit(")", 1)[1].split()[1]) == pid:
+                    found.append(int(entry.name))
+            except OSError:
+                continue
+    return found
+
+
+@pytest.fixture
+def server(tmp_path):
+    """(the `gcs forkserver` process, the environment its export line gives)"""
+    proc = subprocess.Popen([sys.executable, "-m", "gcs", "forkserver", "--socket", str(tmp_path / "fork.sock")],
+                            stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True, cwd=ROOT,
+                            env=OWN_CHILDREN_ENV)
+    try:
+        line = proc.stdout.readline()
+        assert line == f"export {forkserver.ENV_VAR}={tmp_path / 'fork.sock'}\n", (line, proc.stderr.read())
+        assert "Ctrl-C stops it" in proc.stdout.readline()
+        yield proc, {**OWN_CHILDREN_ENV, forkserver.ENV_VAR: str(tmp_path / "fork.sock")}
+    finally:
+        if proc.poll() is None:
+            proc.send_signal(signal.SIGINT)
+            proc.wait(timeout=30)
+
+
+def fly(out: Path, env: dict) -> dict:
+    r = subprocess.run([sys.executable, "-m", "gcs", "fly", "missions/figure8.yaml", "--out", str(out)],
+                       capture_output=True, text=True, timeout=300, cwd=ROOT, env=env)
+    assert r.returncode == 0, r.stderr
+    return json.loads((out / "timing.json").read_text())["phases_s"]
+
+
+def test_gcs_fly_with_the_export_forks_its_pair_and_flies_the_plain_bits(server, tmp_path):
+    _, env = server
+    forked = fly(tmp_path / "forked", env)
+    plain = fly(tmp_path / "plain", OWN_CHILDREN_ENV)
+    assert (tmp_path / "forked" / "flight.csv").read_bytes() == (tmp_path / "plain" / "flight.csv").read_bytes()
+    a, b = (json.loads((tmp_path / d / "summary.json").read_text()) for d in ("forked", "plain"))
+    assert [a[k] for k in ("iae", "ise", "itae", "itse")] == [b[k] for k in ("iae", "ise", "itae", "itse")]
+    # two interpreters importing numba and scipy (seconds) against two forks (tens of ms)
+    assert forked["mission_and_pair_start_s"] < 0.5 * plain["mission_and_pair_start_s"], (forked, plain)
+
+
+def test_ctrl_c_stops_the_server_and_the_pairs_forked_from_it(server, tmp_path):
+    proc, env = server
+    launch = subprocess.Popen([sys.executable, "-m", "gcs", "launch", "--speedup", "0", "--log-dir", str(tmp_path)],
+                              stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True, cwd=ROOT, env=env)
+    try:
+        first = launch.stdout.readline()
+        assert first.startswith("instance "), (first, launch.stderr.read() if launch.poll() is not None else "")
+        kids = children_of(proc.pid)
+        assert len(kids) == 2 and children_of(launch.pid) == []     # the pair is the server's, not launch's
+        instance = int(first.split()[1].rstrip(":"))
+        assert f"127.0.0.1:{gcs_port(instance)}" in launch.stdout.readline()
+        proc.send_signal(signal.SIGINT)
+        assert proc.wait(timeout=30) == 0
+        assert all(not Path(f"/proc/{k}").exists() or "Z" == Path(f"/proc/{k}/stat").read_text().rsplit(")", 1)[1].split()[0]
+                   for k in kids)
+        _, err = launch.communicate(timeout=30)
+        assert launch.returncode == 1 and "a child process exited; stopping" in err, err
+    finally:
+        if launch.poll() is None:
+            launch.kill()
+            launch.wait()
+    assert not (tmp_path / "fork.sock").exists()
+
+
+def test_a_socket_path_already_there_gets_one_line_and_status_2(tmp_path):
+    taken = tmp_path / "taken"
+    taken.write_text("")
+    r = subprocess.run([sys.executable, "-m", "gcs", "forkserver", "--socket", str(taken)], capture_output=True,
+                       text=True, timeout=60, cwd=ROOT)
+    assert r.returncode == 2 and r.stderr.count("\n") == 1 and str(taken) in r.stderr, r.stderr
+    assert taken.read_text() == ""
