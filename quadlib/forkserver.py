@@ -104,6 +104,11 @@ def _child(req: dict, fds: list[int], close: list) -> None:
         for sig in (signal.SIGTERM, signal.SIGINT, signal.SIGCHLD):
             signal.signal(sig, signal.SIG_DFL)
         os.setsid()
+        try:                                     # `ps -o comm`, top, pgrep: "fc" or "sitl", not "python"
+            with open("/proc/self/comm", "w") as comm:
+                comm.write(req["module"][:15])
+        except OSError:
+            pass
         for target, fd in enumerate(fds):
             os.dup2(fd, target)
             os.close(fd)

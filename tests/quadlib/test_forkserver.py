@@ -45,6 +45,7 @@ def test_a_forked_pair_is_the_servers_child_answers_mavlink_and_stops_as_popen_s
     with pair(instance, tmp_path) as (link, sim, fc):
         assert isinstance(fc, forkserver.Child) and isinstance(sim, forkserver.Child)
         assert parent_of(fc.pid) == parent_of(sim.pid) == server_pid()
+        assert [Path(f"/proc/{p.pid}/comm").read_text() for p in (fc, sim)] == ["fc\n", "sitl\n"]   # as ps shows them
         hb = link.conn.recv_match(type="HEARTBEAT", blocking=True, timeout=10)
         assert hb is not None and hb.autopilot == mavutil.mavlink.MAV_AUTOPILOT_PX4
         assert fc.poll() is None
