@@ -30,6 +30,7 @@ from pathlib import Path
 import numpy as np
 
 from gcs import fly as flying
+from quadlib import forkserver
 from gcs.link import link_after
 from gcs.missionfile import Mission
 from gcs.processes import Pair, claim_instance
@@ -373,9 +374,8 @@ def fly_phases(mission_path: str, controller: str, repeat: int, out: Path, forke
     figures written), and the phases the command records in timing.json. ``forked``: with a
     fork server of its own exported (`gcs forkserver`), as a user who flies again and again."""
     from gcs.processes import PRELOAD
-    from quadlib import forkserver
 
-    env = dict(os.environ)
+    env = {k: v for k, v in os.environ.items() if k != forkserver.ENV_VAR}
     server = forkserver.Server(list(PRELOAD), env=env) if forked else None
     if server is not None:
         if not server.ready():
@@ -539,6 +539,9 @@ def run(mission: Mission, controller: str = "smc", repeat: int = 3, campaign_mis
     result = {
         "mission": mission.source, "controller": controller, "flight_time_s": flight_s, "control_steps": n,
         "indices": idx, "bit_identical": True,
+        # the bench's pairs forked from the fork server the environment names (gcs forkserver), or
+        # each a new interpreter (the README's figures); `gcs fly` is timed both ways apart
+        "pairs_forked": bool(os.environ.get(forkserver.ENV_VAR)),
         "in_process": {"wall_s": stats(ip_walls), "rtf": stats([flight_s / w for w in ip_walls])},
         "full_system": {"wall_s": stats(fs_walls), "rtf": stats([flight_s / w for w in fs_walls]),
                         "startup_s": stats(startups)},
@@ -639,7 +642,8 @@ def table(r: dict) -> str:
         f"mission {r['mission']}, {r['controller']}, {r['flight_time_s']:.2f} s simulated, {r['control_steps']} control steps",
         f"{'in-process loop':<34} wall {f(ip['wall_s'])} s   real-time factor {f(ip['rtf'], '{:.1f}')}",
         f"{'full system (2 processes, UDP)':<34} wall {f(fs['wall_s'])} s   real-time factor {f(fs['rtf'], '{:.1f}')}",
-        f"{'  process start-up (once a pair)':<34} {f(fs['startup_s'])} s",
+        f"{'  process start-up (once a pair)':<34} {f(fs['startup_s'])} s"
+        + (" (pairs forked: $QUADTUNE_FORKSERVER)" if r.get("pairs_forked") else ""),
         f"{'full / in-process':<34} {r['ratio_full_to_in_process']:.2f}",
         f"{'campaign, 1 worker':<34} {f(c['missions_per_min_1'], '{:.1f}')} missions/min",
         f"{'campaign, ' + str(c['workers']) + ' workers':<34} {f(c['missions_per_min_n'], '{:.1f}')} missions/min   "
@@ -695,13 +699,9 @@ def write_json(r: dict, path: Path) -> None:
 
 def main(argv=None) -> int:
     from gcs import missionfile
-    from quadlib import forkserver
     from quadlib.config import ConfigError
     from quadlib.params import CONTROLLERS
 
-    # every pair as a new interpreter starts it, whatever fork server the shell names;
-    # `gcs fly` with one is measured apart (fly_phases(forked=True), its own server)
-    os.environ.pop(forkserver.ENV_VAR, None)
 
     p = argparse.ArgumentParser(prog="python -m harness.bench", description=__doc__,
                                 formatter_class=argparse.RawDescriptionHelpFormatter)

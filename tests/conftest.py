@@ -50,21 +50,6 @@ def pytest_unconfigure(config):
     shutil.rmtree(_SOCKET_DIR, ignore_errors=True)
 
 
-# The longest files first (seconds each in session 12's run, fork server on): loadfile hands the
-# workers whole files in collection order (pyproject: --no-loadscope-reorder, or xdist would
-# order them by their number of tests), and one of these handed out last ran alone for minutes
-LONG_FIRST = ("tests/gcs/test_cluster.py", "tests/gcs/test_optimizer_campaigns.py",
-              "tests/results/test_reproduce_study.py", "tests/fc/test_third_party_mavsdk_modes.py",
-              "tests/gcs/test_campaign.py", "tests/gcs/test_ground_station_recipes.py",
-              "tests/harness/test_plain_equals_compiled.py", "tests/gcs/test_robust_campaign.py",
-              "tests/results/test_reproduce.py", "tests/gcs/test_launch_pacing.py")
-
-
-def pytest_collection_modifyitems(config, items):
-    rank = {path: k for k, path in enumerate(LONG_FIRST)}
-    items.sort(key=lambda item: rank.get(item.nodeid.split("::")[0], len(rank)))   # stable: the rest as collected
-
-
 @pytest.fixture(scope="session", autouse=True)
 def compiled_kernels():
     from fc import autopilot

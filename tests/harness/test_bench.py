@@ -28,6 +28,7 @@ def test_bench_runs_at_a_tiny_size(tmp_path):
     for key in ("in_process", "full_system"):
         assert b[key]["wall_s"]["median"] > 0 and b[key]["rtf"]["median"] > 0
     assert b["full_system"]["startup_s"]["n"] == 1 and b["full_system"]["startup_s"]["median"] > 0
+    assert b["pairs_forked"] is True and "(pairs forked" in r.stdout   # from the suite's server (conftest)
     assert b["campaign"]["workers"] == 2 and b["campaign"]["missions_per_min_n"]["median"] > 0
     assert set(b["step_breakdown_us"]) >= {"physics_us", "control_us", "mavlink_codec_us", "socket_and_scheduling_us"}
     assert 0 < b["campaign"]["machine_efficiency"] < 2
