@@ -12,6 +12,17 @@ import pytest
 from tests.paths import README, ROOT
 
 PROMISES = {
+    # gcs forkserver (issue 18)
+    "the same code and the same bits (a\n  test compares the flight's CSV byte for byte)": [
+        "tests/gcs/test_forkserver_cli.py::test_gcs_fly_with_the_export_forks_its_pair_and_flies_the_plain_bits"],
+    "`--exit-with-parent` follows the command that asked for them": [
+        "tests/quadlib/test_forkserver.py::test_exit_with_parent_follows_the_process_that_asked_not_the_server"],
+    "(`PYTHON*`, `NUMBA_*`: `NUMBA_DISABLE_JIT=1` must not get compiled kernels) — is refused": [
+        "tests/quadlib/test_forkserver.py::test_another_import_environment_gets_a_plain_python",
+        "tests/quadlib/test_forkserver.py::test_no_server_or_a_stale_socket_path_gives_a_plain_python"],
+    "Ctrl-C\n  stops it, after SIGTERM to the pairs it forked": [
+        "tests/gcs/test_forkserver_cli.py::test_ctrl_c_stops_the_server_and_the_pairs_forked_from_it",
+        "tests/quadlib/test_forkserver.py::test_a_stopped_server_stops_its_children_first"],
     # parameters, health, GPS and STATUSTEXT as PX4 serves them (issue 15)
     "The INT32 ones (CTRL_TYPE, FS_GCS_ACTION) travel bytewise as on PX4": [
         "tests/fc/test_param_store.py::test_int32_parameters_travel_bytewise_as_px4_sends_them",
