@@ -5,11 +5,9 @@ Ctrl-C stops it and its children; a socket path already there gets one line and 
 from __future__ import annotations
 
 import json
-import os
 import signal
 import subprocess
 import sys
-import time
 from pathlib import Path
 
 import pytest

@@ -20,7 +20,6 @@ from pymavlink import mavutil
 
 from gcs.processes import PRELOAD
 from quadlib import forkserver
-from quadlib.simlink import gcs_port
 from tests.pairs import ENV, pair, spawn, stop
 
 
