@@ -158,6 +158,7 @@ def full_system(mission: Mission, controller: str, repeat: int, out: Path, key_f
             try:
                 link = link_after(pair.start, pair.url, timeout_s=30, signing_key=key)   # as gcs fly
                 startups.append(time.perf_counter() - t0)
+                FORKED.update(type(p).__name__ for p in pair.procs)
                 for _ in range(repeat if k == 0 else 0):
                     before = [process_cpu_s(proc.pid) for proc in pair.procs]
                     summary, data = flying.fly(link, mission, controller)
@@ -368,6 +369,9 @@ def loopback_handover(rounds: int = 24000, batches: int = 5) -> list[float]:
                 proc.join(10)
 
 
+FORKED: set = set()   # the kinds of process the bench's own pairs were (forkserver.Child, Popen)
+
+
 def fly_phases(mission_path: str, controller: str, repeat: int, out: Path, forked: bool = False) -> dict:
     """`python -m gcs fly` end to end, as a user types it (a new interpreter each time, after
     one run that warms the caches): command seconds from start to exit (summary, CSV and
@@ -539,9 +543,9 @@ def run(mission: Mission, controller: str = "smc", repeat: int = 3, campaign_mis
     result = {
         "mission": mission.source, "controller": controller, "flight_time_s": flight_s, "control_steps": n,
         "indices": idx, "bit_identical": True,
-        # the bench's pairs forked from the fork server the environment names (gcs forkserver), or
-        # each a new interpreter (the README's figures); `gcs fly` is timed both ways apart
-        "pairs_forked": bool(os.environ.get(forkserver.ENV_VAR)),
+        # every pair of the bench forked from the fork server the environment names (gcs
+        # forkserver), or not (the README's figures: new interpreters); `gcs fly` is timed both ways apart
+        "pairs_forked": FORKED == {"Child"},
         "in_process": {"wall_s": stats(ip_walls), "rtf": stats([flight_s / w for w in ip_walls])},
         "full_system": {"wall_s": stats(fs_walls), "rtf": stats([flight_s / w for w in fs_walls]),
                         "startup_s": stats(startups)},

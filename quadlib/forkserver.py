@@ -9,8 +9,11 @@ directory. Per connection it reads one request (JSON: module, args, cwd, environ
 asker's pid; the child's stdin, stdout and stderr as file descriptors alongside), forks, and
 answers the child's pid with a pidfd for it; when the child ends it writes the exit status
 (as ``subprocess.Popen.returncode``) and closes. A request from another interpreter, another
-quadtune tree, or with another import-time environment (``PYTHON*``, ``NUMBA_*``) is refused
-with one line: what the child has imported would not be what the asker would run. The server stops when its
+quadtune tree or one edited since the server started, or with another import-time environment
+(``PYTHON*``, ``NUMBA_*``, ``QUADTUNE_*``) is refused with one line (the client keeps it in
+``last_refusal`` and starts a new interpreter): what the child has imported would not be
+what the asker would run. The child gets the asker's environment, directory, CPUs,
+niceness and umask. The server stops when its
 stdin closes (whoever started it is gone) or on SIGTERM, after stopping its children.
 
 ``spawn(module, args, env)`` is the client: a child of the server named by
@@ -19,6 +22,7 @@ stdin closes (whoever started it is gone) or on SIGTERM, after stopping its chil
 wait, send_signal, terminate, kill, communicate)."""
 from __future__ import annotations
 
+import hashlib
 import importlib
 import json
 import os
@@ -48,8 +52,10 @@ CODE = os.path.dirname(os.path.dirname(os.path.abspath(lifecycle.__file__)))   #
 
 def _import_env(env: dict) -> dict:
     """The part of an environment that decides what an import does (numba's switches,
-    Python's paths and flags); PYTHONUNBUFFERED only sets the streams, which the child reopens."""
-    return {k: v for k, v in env.items() if k.startswith(("PYTHON", "NUMBA_")) and k != "PYTHONUNBUFFERED"}
+    Python's paths and flags, ours read at import such as QUADTUNE_SPIN_S); not
+    PYTHONUNBUFFERED (the child's streams are the server's, unbuffered) or our own name."""
+    return {k: v for k, v in env.items() if k.startswith(("PYTHON", "NUMBA_", "QUADTUNE_"))
+            and k not in ("PYTHONUNBUFFERED", ENV_VAR)}
 
 
 # ---- the server ----
@@ -81,10 +87,15 @@ def _read_request(conn: socket.socket) -> tuple[dict, list[int]]:
         if n > _MAX_REQUEST:
             raise ValueError(f"request of {n} bytes")
         req = json.loads(_recv_exact(conn, n))
-        if not (isinstance(req, dict) and isinstance(req.get("module"), str) and len(fds) == 3
+        for fd in fds:
+            os.set_inheritable(fd, False)
+        if not (isinstance(req, dict) and len(fds) == 3
+                and all(isinstance(req.get(k), str) for k in ("module", "cwd", "executable", "code"))
+                and all(isinstance(req.get(k), int) for k in ("parent", "nice", "umask"))
                 and isinstance(req.get("args"), list) and all(isinstance(a, str) for a in req["args"])
-                and isinstance(req.get("env"), dict) and isinstance(req.get("cwd"), str)
-                and isinstance(req.get("parent"), int)):
+                and isinstance(req.get("cpus"), list) and req["cpus"] and all(type(c) is int for c in req["cpus"])
+                and isinstance(req.get("env"), dict)
+                and all(isinstance(k, str) and isinstance(v, str) for k, v in req["env"].items())):
             raise ValueError("malformed request")
         return req, fds
     except BaseException:
@@ -94,40 +105,75 @@ def _read_request(conn: socket.socket) -> tuple[dict, list[int]]:
 
 
 def _child(req: dict, fds: list[int], close: list) -> None:
-    """In the forked child: become ``python -m MODULE ARGS`` in its own session; never returns.
-    ``close``: the server's sockets, selector and other children's pidfds."""
+    """In the forked child (SIGTERM and SIGINT still blocked, as the server blocked them for
+    the fork): become ``python -m MODULE ARGS`` in its own session, with the asker's
+    environment, directory, CPUs, niceness and umask; never returns. ``close``: the server's
+    sockets, selector and other children's pidfds."""
     code = 1
     try:
-        for c in close:
-            c.close() if hasattr(c, "close") else os.close(c)
-        signal.set_wakeup_fd(-1)
-        for sig in (signal.SIGTERM, signal.SIGINT, signal.SIGCHLD):
-            signal.signal(sig, signal.SIG_DFL)
-        os.setsid()
-        try:                                     # `ps -o comm`, top, pgrep: "fc" or "sitl", not "python"
-            with open("/proc/self/comm", "w") as comm:
-                comm.write(req["module"][:15])
-        except OSError:
-            pass
-        for target, fd in enumerate(fds):
-            os.dup2(fd, target)
-            os.close(fd)
-        os.chdir(req["cwd"])
-        os.environ.clear()
-        os.environ.update(req["env"])
-        sys.path[0] = req["cwd"]                 # as `python -m` puts it
-        lifecycle.LAUNCHER = req["parent"]       # --exit-with-parent watches the asker, not us
-        sys.argv = [req["module"], *req["args"]]
-        runpy.run_module(req["module"], run_name="__main__", alter_sys=True)
-        code = 0
-    except SystemExit as exc:
-        code = exc.code if isinstance(exc.code, int) else (0 if exc.code is None else 1)
-        if not isinstance(exc.code, (int, type(None))):
-            print(exc.code, file=sys.stderr)
-    except BaseException:
-        traceback.print_exc()
+        try:
+            for c in close:
+                c.close() if hasattr(c, "close") else os.close(c)
+            signal.set_wakeup_fd(-1)
+            for sig in (signal.SIGTERM, signal.SIGINT, signal.SIGCHLD):
+                signal.signal(sig, signal.SIG_DFL)
+            signal.pthread_sigmask(signal.SIG_UNBLOCK, {signal.SIGTERM, signal.SIGINT})
+            os.setsid()
+            try:                                     # `ps -o comm`, top, pgrep: "fc" or "sitl", not "python"
+                with open("/proc/self/comm", "w") as comm:
+                    comm.write(req["module"][:15])
+            except OSError:
+                pass
+            for target, fd in enumerate(fds):        # under the server's own sys.std* objects
+                os.dup2(fd, target)
+                os.close(fd)
+            os.chdir(req["cwd"])
+            os.environ.clear()
+            os.environ.update(req["env"])
+            os.sched_setaffinity(0, req["cpus"])
+            if req["nice"] > os.nice(0):
+                os.nice(req["nice"] - os.nice(0))
+            os.umask(req["umask"])
+            sys.path[0] = req["cwd"]                 # as `python -m` puts it
+            lifecycle.LAUNCHER = req["parent"]       # --exit-with-parent watches the asker, not us
+            sys.argv = [req["module"], *req["args"]]
+            runpy.run_module(req["module"], run_name="__main__", alter_sys=True)
+            code = 0
+        except SystemExit as exc:
+            code = exc.code if isinstance(exc.code, int) else (0 if exc.code is None else 1)
+            if not isinstance(exc.code, (int, type(None))):
+                print(exc.code, file=sys.stderr)
+        except BaseException:
+            traceback.print_exc()
+        finally:
+            lifecycle.exit_now(code)
     finally:
-        lifecycle.exit_now(code)
+        os._exit(code)                               # whatever the flush above did: never back into the server
+
+
+def code_version() -> str:
+    """The quadtune tree a child would run: its path and each source file's size and mtime
+    (fc, sitl, quadlib: what a pair imports), so an edit after the server started is seen."""
+    h = hashlib.sha256(CODE.encode())
+    for package in ("fc", "sitl", "quadlib"):
+        for root, dirs, files in os.walk(os.path.join(CODE, package)):
+            dirs[:] = sorted(d for d in dirs if d != "__pycache__")
+            for name in sorted(f for f in files if f.endswith(".py")):
+                st = os.stat(os.path.join(root, name))
+                h.update(f"{root}/{name}:{st.st_size}:{st.st_mtime_ns}\n".encode())
+    return h.hexdigest()
+
+
+def _refusal(req: dict, mine: dict) -> str | None:
+    if req["executable"] != mine["executable"]:
+        return f"interpreter {req['executable']!r} is not the server's {mine['executable']!r}"
+    if req["code"] != mine["code"]:
+        return f"the quadtune tree at {CODE} changed since the server started (or is another one)"
+    theirs = _import_env(req["env"])
+    if theirs != mine["env"]:
+        keys = {k for k in {*theirs, *mine["env"]} if theirs.get(k) != mine["env"].get(k)}
+        return f"environment differs in {', '.join(sorted(keys))}"
+    return None
 
 
 def serve(path: str, preload: list[str], watch_stdin: bool = True, announce=None) -> int:
@@ -141,10 +187,13 @@ def serve(path: str, preload: list[str], watch_stdin: bool = True, announce=None
     if threading.active_count() != 1:   # forking a process with threads copies their locks, held
         print(f"forkserver: {threading.active_count()} threads after the preload; not serving", file=sys.stderr)
         return 1
-    mine = {"executable": sys.executable, "env": _import_env(os.environ), "code": CODE}
+    mine = {"executable": sys.executable, "env": _import_env(os.environ), "code": code_version()}
     listener = socket.socket(socket.AF_UNIX, socket.SOCK_STREAM)
-    listener.bind(path)
-    os.chmod(path, 0o600)                           # ours alone: a request runs code as us
+    old = os.umask(0o177)                           # ours alone from the start: a request runs code as us
+    try:
+        listener.bind(path)
+    finally:
+        os.umask(old)
     listener.listen(64)
     wake_r, wake_w = socket.socketpair()
     wake_w.setblocking(False)
@@ -169,6 +218,49 @@ def serve(path: str, preload: list[str], watch_stdin: bool = True, announce=None
         conn.close()
         os.close(pidfd)
 
+    def answer(conn: socket.socket) -> None:
+        """One request: refused (one line why), or a child forked and its pid and pidfd sent."""
+        try:
+            req, fds = _read_request(conn)
+        except Exception as exc:                    # malformed, cut short, too deep, too slow: refused
+            _send(conn, {"refused": f"bad request: {type(exc).__name__}: {str(exc)[:200]}"})
+            return
+        try:
+            why = _refusal(req, mine)
+            if why:
+                _send(conn, {"refused": why})
+                return
+            sys.stdout.flush()
+            sys.stderr.flush()
+            blocked = {signal.SIGTERM, signal.SIGINT}  # until the child has its own handlers
+            signal.pthread_sigmask(signal.SIG_BLOCK, blocked)
+            try:
+                pid = os.fork()
+                if pid == 0:
+                    _child(req, fds, [sel, listener, wake_r, wake_w, *children,
+                                      *(c for _, c in children.values()), conn])
+            finally:
+                signal.pthread_sigmask(signal.SIG_UNBLOCK, blocked)
+        finally:
+            for fd in fds:
+                os.close(fd)
+        try:
+            pidfd = os.pidfd_open(pid)
+        except OSError as exc:                      # cannot watch it: it does not run unwatched
+            os.kill(pid, signal.SIGKILL)
+            os.waitpid(pid, 0)
+            _send(conn, {"refused": f"pidfd_open: {exc}"})
+            return
+        try:
+            _send(conn, {"pid": pid}, [pidfd])
+        except OSError:                             # the asker gave up meanwhile: no child it does not know of
+            os.kill(pid, signal.SIGKILL)
+            os.waitpid(pid, 0)
+            os.close(pidfd)
+            return
+        children[pidfd] = (pid, conn)
+        sel.register(pidfd, selectors.EVENT_READ, "child")
+
     (announce or (lambda line: print(line, flush=True)))(READY)
     stopping = False
     while not stopping:
@@ -178,60 +270,29 @@ def serve(path: str, preload: list[str], watch_stdin: bool = True, announce=None
             elif key.data == "child":
                 reap(key.fd)
             else:
-                conn, _ = listener.accept()
+                try:
+                    conn, _ = listener.accept()
+                except OSError:                     # out of file descriptors, say: the next one may do
+                    time.sleep(0.05)
+                    continue
                 conn.settimeout(5.0)
                 try:
-                    req, fds = _read_request(conn)
-                except (OSError, ValueError, ConnectionError) as exc:
-                    try:
-                        _send(conn, {"refused": f"bad request: {exc}"})
-                    except OSError:
-                        pass
-                    conn.close()
-                    continue
-                why = None
-                if req.get("executable") != mine["executable"]:
-                    why = f"interpreter {req.get('executable')!r} is not the server's {mine['executable']!r}"
-                elif req.get("code") != mine["code"]:
-                    why = f"quadtune from {req.get('code')!r}, not the server's {mine['code']!r}"
-                elif _import_env(req["env"]) != mine["env"]:
-                    diff = sorted(set(_import_env(req["env"]).items()) ^ set(mine["env"].items()))
-                    why = f"environment differs in {', '.join(sorted({k for k, _ in diff}))}"
-                if why:
-                    for fd in fds:
-                        os.close(fd)
-                    _send(conn, {"refused": why})
-                    conn.close()
-                    continue
-                sys.stdout.flush()
-                sys.stderr.flush()
-                try:
-                    pid = os.fork()
-                except OSError as exc:
-                    pid = -1
-                    _send(conn, {"refused": f"fork: {exc}"})
-                if pid == 0:
-                    _child(req, fds, [sel, listener, wake_r, wake_w, *children, *(c for _, c in children.values()), conn])
-                for fd in fds:
-                    os.close(fd)
-                if pid < 0:
-                    conn.close()
-                    continue
-                pidfd = os.pidfd_open(pid)
-                try:
-                    _send(conn, {"pid": pid}, [pidfd])
-                except OSError:
+                    answer(conn)
+                except OSError:                     # the asker went away mid-answer
                     pass
-                children[pidfd] = (pid, conn)
-                sel.register(pidfd, selectors.EVENT_READ, "child")
+                finally:
+                    if not any(c is conn for _, c in children.values()):
+                        conn.close()
+    for key in list(sel.get_map().values()):        # from here on only the children's ends matter
+        if key.data != "child":
+            sel.unregister(key.fileobj)
     for pidfd in list(children):
         signal.pidfd_send_signal(pidfd, signal.SIGTERM)
     end = time.monotonic() + STOP_GRACE_S
     while children:
-        ready = sel.select(timeout=max(0.0, end - time.monotonic()))
+        ready = sel.select(timeout=max(0.0, end - time.monotonic()) if end != float("inf") else None)
         for key, _ in ready:
-            if key.data == "child":
-                reap(key.fd)
+            reap(key.fd)
         if not ready and time.monotonic() >= end:
             for pidfd in list(children):
                 signal.pidfd_send_signal(pidfd, signal.SIGKILL)
@@ -254,17 +315,22 @@ class Child:
         self._err = ""
 
     def _status(self, timeout_s: float | None) -> bool:
+        """Whether the child has ended (its status then in returncode), waiting up to ``timeout_s``."""
         if self.returncode is not None:
             return True
-        if not select.select([self._conn], [], [], timeout_s)[0]:
-            return False
-        try:
-            self.returncode = int(_recv_message(self._conn)["returncode"])
-        except (OSError, ConnectionError, KeyError, ValueError, TypeError):
-            # the server died before it could tell: wait for the child itself, status unknown
-            select.select([self._pidfd], [], [], timeout_s)
+        if self._conn is not None:
+            if not select.select([self._conn], [], [], timeout_s)[0]:
+                return False
+            try:
+                self.returncode = int(_recv_message(self._conn)["returncode"])
+            except (OSError, ConnectionError, KeyError, ValueError, TypeError):
+                pass                   # the server died before it could tell: the child may live on
+            self._conn.close()
+            self._conn = None
+        if self.returncode is None:    # its pidfd is readable once it has ended; its status is lost
+            if not select.select([self._pidfd], [], [], timeout_s)[0]:
+                return False
             self.returncode = 255
-        self._conn.close()
         os.close(self._pidfd)
         return True
 
@@ -316,29 +382,44 @@ last_refusal: str | None = None   # why the last request was refused, if one was
 
 
 def _ask(path: str, module: str, args: list[str], env: dict):
-    """A Child of the server at ``path``, or None if there is none or it refuses (why on stderr)."""
+    """A Child of the server at ``path``, or None if there is none, it is not ours, or it
+    refuses (why in ``last_refusal``)."""
+    global last_refusal
     conn = socket.socket(socket.AF_UNIX, socket.SOCK_STREAM)
     conn.settimeout(10.0)
     err_r, err_w = os.pipe()
     devnull = os.open(os.devnull, os.O_RDWR)
+    fds: list[int] = []
+    umask = os.umask(0)
+    os.umask(umask)
     try:
         conn.connect(path)
+        uid = struct.unpack("3i", conn.getsockopt(socket.SOL_SOCKET, socket.SO_PEERCRED, 12))[1]
+        if uid != os.getuid():
+            raise ConnectionError(f"{path} is served by uid {uid}, not ours")
         _send(conn, {"module": module, "args": list(args), "env": dict(env), "cwd": os.getcwd(),
-                     "parent": os.getpid(), "executable": sys.executable, "code": CODE},
+                     "parent": os.getpid(), "executable": sys.executable, "code": code_version(),
+                     "cpus": sorted(os.sched_getaffinity(0)), "nice": os.nice(0), "umask": umask},
               [devnull, devnull, err_w])
         head, fds, _, _ = socket.recv_fds(conn, _HEADER.size, 1)
+        for fd in fds:
+            os.set_inheritable(fd, False)
         head += _recv_exact(conn, _HEADER.size - len(head))
         (n,) = _HEADER.unpack(head)
         answer = json.loads(_recv_exact(conn, n))
-    except (OSError, ConnectionError, ValueError):
+        if not isinstance(answer, dict):
+            raise ValueError(f"answer {answer!r}")
+    except (OSError, ConnectionError, ValueError) as exc:
+        last_refusal = f"{path}: {exc}"
+        for fd in fds:
+            os.close(fd)
         conn.close()
         os.close(err_r)
         return None
     finally:
         os.close(err_w)
         os.close(devnull)
-    if "pid" not in answer or len(fds) != 1:   # refused: the usual way
-        global last_refusal
+    if not isinstance(answer.get("pid"), int) or len(fds) != 1:   # refused: the usual way
         last_refusal = str(answer.get("refused", answer))
         for fd in fds:
             os.close(fd)

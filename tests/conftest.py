@@ -1,7 +1,8 @@
-"""Session set-up: compile (or load from numba's cache) the simulator's and the flight
-controller's kernels once per session (each pytest-xdist worker is one; the first compiles,
-the other loads its cache or compiles alongside), before any test starts a process that
-would otherwise compile them on its own first start; and a fork server per worker
+"""Session set-up: compile the simulator's and the flight controller's kernels once, into
+numba's cache (in xdist's controller before the workers start, or in pytest itself with -n 0),
+before any process would compile them on its own (a cold compile is about 45 s of CPU each:
+on a clean clone two workers and two fork servers compiling side by side cost minutes);
+and a fork server per worker
 (quadlib.forkserver, named in $QUADTUNE_FORKSERVER), from which the simulators and flight
 controllers the tests and their ``gcs`` commands start are forked instead of each importing
 numba and scipy anew. And Ctrl-C reaches the processes the tests start."""
@@ -34,6 +35,12 @@ _server = None
 
 def pytest_configure(config):
     global _server
+    from fc import autopilot
+    from sitl import kernel
+
+    if not hasattr(config, "workerinput"):       # the controller, or pytest itself: compile, or load the cache
+        kernel.warm_up()
+        autopilot.warm_up()
     if getattr(config.option, "numprocesses", None) and not hasattr(config, "workerinput"):
         return                                   # xdist's controller runs no test
     from gcs.processes import PRELOAD
@@ -55,7 +62,7 @@ def compiled_kernels():
     from fc import autopilot
     from sitl import kernel
 
-    kernel.warm_up()
+    kernel.warm_up()                             # from the cache pytest_configure wrote
     autopilot.warm_up()
     if _server is not None:
         assert _server.ready(), "the fork server did not start (python -m quadlib.forkserver)"

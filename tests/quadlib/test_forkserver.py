@@ -28,16 +28,18 @@ def parent_of(pid: int) -> int:
 
 
 def server_pid() -> int:
-    """The suite's server: the one process whose socket is $QUADTUNE_FORKSERVER (our child)."""
-    path = os.environ[forkserver.ENV_VAR]
+    """The suite's server: our child serving $QUADTUNE_FORKSERVER (its forks share its cmdline,
+    but they are its children, not ours)."""
+    path = os.environ[forkserver.ENV_VAR].encode()
     for entry in Path("/proc").iterdir():
         if entry.name.isdigit():
             try:
-                if path.encode() in (entry / "cmdline").read_bytes():
+                cmd = (entry / "cmdline").read_bytes().split(b"\0")
+                if cmd[1:4] == [b"-m", b"quadlib.forkserver", path] and parent_of(int(entry.name)) == os.getpid():
                     return int(entry.name)
-            except OSError:
+            except (OSError, IndexError):
                 continue
-    raise AssertionError(f"no process serves {path}")
+    raise AssertionError(f"no child of ours serves {path.decode()}")
 
 
 def test_a_forked_pair_is_the_servers_child_answers_mavlink_and_stops_as_popen_says(tmp_path, instance):
@@ -68,6 +70,7 @@ def test_another_import_environment_gets_a_plain_python(tmp_path, instance):
     fc = forkserver.spawn("fc", ["--instance", str(instance), "--log-dir", str(tmp_path)], env)
     try:
         assert isinstance(fc, subprocess.Popen) and parent_of(fc.pid) == os.getpid()
+        assert forkserver.last_refusal == "environment differs in NUMBA_OPT"
         assert fc.stderr.readline().startswith(f"fc: instance {instance}, ")
     finally:
         err = stop(fc)
@@ -141,3 +144,51 @@ def test_no_server_or_a_stale_socket_path_gives_a_plain_python(tmp_path, instanc
     finally:
         stop(fc)
     assert json.dumps(fc.args[1:3]) == '["-m", "fc"]'
+    assert "no-such-socket" in forkserver.last_refusal
+
+
+def test_an_edited_tree_gets_a_plain_python_until_the_server_is_restarted(tmp_path, instance):
+    edited = Path(forkserver.CODE) / "fc" / "telemetry.py"
+    st = edited.stat()
+    os.utime(edited, ns=(st.st_atime_ns, st.st_mtime_ns + 1_000_000_000))   # as an editor saving it leaves it
+    try:
+        fc = forkserver.spawn("fc", ["--instance", str(instance), "--log-dir", str(tmp_path)], ENV)
+    finally:
+        os.utime(edited, ns=(st.st_atime_ns, st.st_mtime_ns))
+    try:
+        assert isinstance(fc, subprocess.Popen), "a fork would fly the code as it was when the server started"
+        assert "changed since the server started" in forkserver.last_refusal
+    finally:
+        stop(fc)
+
+
+def test_a_child_deaf_to_sigterm_is_killed_when_the_server_stops(tmp_path, instance):
+    server = forkserver.Server(list(PRELOAD), env=ENV)
+    try:
+        assert server.ready()
+        fc = forkserver.spawn("fc", ["--instance", str(instance), "--log-dir", str(tmp_path)], ENV, server.path)
+        assert fc.stderr.readline().startswith(f"fc: instance {instance}, ")
+        os.kill(fc.pid, signal.SIGSTOP)            # a stopped process takes no SIGTERM
+        t0 = time.monotonic()
+    finally:
+        server.stop()
+    assert server.proc.returncode == 0
+    assert forkserver.STOP_GRACE_S <= time.monotonic() - t0 < forkserver.STOP_GRACE_S + 5
+    assert fc.wait(timeout=1) == -signal.SIGKILL
+
+
+def test_a_dead_server_leaves_its_child_running_and_waitable(tmp_path, instance):
+    server = forkserver.Server(list(PRELOAD), env=ENV)
+    try:
+        assert server.ready()
+        fc = forkserver.spawn("fc", ["--instance", str(instance), "--log-dir", str(tmp_path)], ENV, server.path)
+        assert fc.stderr.readline().startswith(f"fc: instance {instance}, ")
+        server.proc.kill()
+        server.proc.wait()
+        assert fc.poll() is None                   # its status can no longer come, but it runs
+        with pytest.raises(subprocess.TimeoutExpired):
+            fc.wait(timeout=0.3)
+        fc.terminate()                             # still reachable by its pidfd
+        assert fc.wait(timeout=10) == 255          # ended; its status went with the server
+    finally:
+        server.stop()
