@@ -513,7 +513,7 @@ def parser() -> argparse.ArgumentParser:
     s.set_defaults(func=cmd_report)
 
     s = command("forkserver", "keep the simulator's and flight controller's code loaded in one process: "
-                              "every pair a gcs command (or `python -m` caller of quadlib.forkserver.spawn) starts "
+                              "every pair a gcs command (or any caller of quadlib.forkserver.spawn) starts "
                               "while QUADTUNE_FORKSERVER names its socket is forked from it in milliseconds, not "
                               "started in a new interpreter (~1.6 s each)")
     s.add_argument("--socket", metavar="PATH", help="the Unix socket to listen on (default: a new private "
