@@ -314,18 +314,11 @@ def cmd_bench(args) -> int:
 
 
 def cmd_forkserver(args) -> int:
-    import shutil
-    import tempfile
-
     from gcs.processes import PRELOAD
     from quadlib import forkserver
 
-    made = None
-    path = args.socket
-    if path is None:
-        made = tempfile.mkdtemp(prefix="quadtune-fork-")
-        path = os.path.join(made, "socket")
-    elif os.path.exists(path):
+    path = args.socket or forkserver.private_socket()
+    if args.socket and os.path.exists(path):
         print(f"gcs: {path} exists: another fork server's socket, or remove it", file=sys.stderr)
         return EXIT_USAGE
 
@@ -335,8 +328,8 @@ def cmd_forkserver(args) -> int:
     try:
         return forkserver.serve(path, list(PRELOAD), watch_stdin=False, announce=announce)
     finally:
-        if made is not None:
-            shutil.rmtree(made, ignore_errors=True)
+        if args.socket is None:
+            forkserver.remove_private(path)
 
 
 def cmd_report(args) -> int:

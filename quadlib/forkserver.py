@@ -443,14 +443,23 @@ def spawn(module: str, args, env: dict, server: str | None = None):
                             stderr=subprocess.PIPE, text=True, env=env, start_new_session=True)
 
 
+def private_socket(prefix: str = "quadtune-fork-") -> str:
+    """A socket path in a new directory only we can enter; remove_private() takes both away."""
+    return os.path.join(tempfile.mkdtemp(prefix=prefix), "socket")
+
+
+def remove_private(path: str) -> None:
+    shutil.rmtree(os.path.dirname(path), ignore_errors=True)
+
+
 class Server:
-    """A server of our own, started by ``start`` (it imports while we go on) and stopped by
-    ``stop`` (or when this process ends: its stdin closes)."""
+    """A server of our own, started on construction (it imports while we go on) and stopped
+    by ``stop`` (or when this process ends: its stdin closes)."""
 
     def __init__(self, preload: list[str], env: dict | None = None, path: str | None = None):
-        """``path``: the socket (its directory the caller's); default one in a new private directory."""
-        self._dir = None if path else tempfile.mkdtemp(prefix="quadtune-fork-")
-        self.path = path or os.path.join(self._dir, "socket")
+        """``path``: the socket (its directory the caller's); default a private_socket()."""
+        self._private = path is None
+        self.path = path or private_socket()
         self.proc = subprocess.Popen([sys.executable, "-m", "quadlib.forkserver", self.path, *preload],
                                      stdin=subprocess.PIPE, stdout=subprocess.PIPE, text=True,
                                      env=env, start_new_session=True)
@@ -473,8 +482,8 @@ class Server:
             except subprocess.TimeoutExpired:
                 self.proc.kill()
                 self.proc.wait()
-        if self._dir is not None:
-            shutil.rmtree(self._dir, ignore_errors=True)
+        if self._private:
+            remove_private(self.path)
 
 
 if __name__ == "__main__":

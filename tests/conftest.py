@@ -9,11 +9,11 @@ numba and scipy anew. And Ctrl-C reaches the processes the tests start."""
 from __future__ import annotations
 
 import os
-import shutil
 import signal
-import tempfile
 
 import pytest
+
+from quadlib import forkserver   # imports nothing heavy: the server's work is in its own process
 
 # A suite started as a background job of a non-interactive shell (`.ci/run &`, nohup) inherits
 # SIGINT ignored, and so would every `gcs` it starts: Python then never raises KeyboardInterrupt
@@ -28,8 +28,7 @@ if signal.getsignal(signal.SIGINT) is signal.SIG_IGN:
 # the server itself starts in pytest_configure, in each process that runs tests (an xdist
 # worker, or pytest with -n 0; a worker's own conftest names its own). Until it listens, and in
 # xdist's controller, which starts none, spawn() finds nothing there and starts a new interpreter.
-_SOCKET_DIR = tempfile.mkdtemp(prefix="quadtune-tests-fork-")
-os.environ["QUADTUNE_FORKSERVER"] = os.path.join(_SOCKET_DIR, "socket")
+os.environ[forkserver.ENV_VAR] = forkserver.private_socket("quadtune-tests-fork-")
 _server = None
 
 
@@ -44,9 +43,7 @@ def pytest_configure(config):
     if getattr(config.option, "numprocesses", None) and not hasattr(config, "workerinput"):
         return                                   # xdist's controller runs no test
     from gcs.processes import PRELOAD
-    from quadlib import forkserver
 
-    assert forkserver.ENV_VAR == "QUADTUNE_FORKSERVER"
     _server = forkserver.Server(list(PRELOAD), env={**os.environ, "PYTHONUNBUFFERED": "1"},
                                 path=os.environ[forkserver.ENV_VAR])
 
@@ -54,7 +51,7 @@ def pytest_configure(config):
 def pytest_unconfigure(config):
     if _server is not None:
         _server.stop()
-    shutil.rmtree(_SOCKET_DIR, ignore_errors=True)
+    forkserver.remove_private(os.environ[forkserver.ENV_VAR])
 
 
 @pytest.fixture(scope="session", autouse=True)

@@ -6,6 +6,7 @@ out with --exit-with-parent; a request it must not serve (another import environ
 plain process, and a malformed one a refusal while the server goes on serving."""
 from __future__ import annotations
 
+import contextlib
 import json
 import os
 import signal
@@ -121,15 +122,23 @@ def test_exit_with_parent_follows_the_process_that_asked_not_the_server(tmp_path
     assert not Path(f"/proc/{pid}").exists(), "the FC outlived the ground station that launched it"
 
 
-def test_a_stopped_server_stops_its_children_first(tmp_path, instance):
+@contextlib.contextmanager
+def own_server_with_an_fc(tmp_path, instance):
+    """(a server of the test's own, an FC forked from it and listening); the server stopped after."""
     server = forkserver.Server(list(PRELOAD), env=ENV)
     try:
         assert server.ready()
         fc = forkserver.spawn("fc", ["--instance", str(instance), "--log-dir", str(tmp_path)], ENV, server.path)
         assert isinstance(fc, forkserver.Child) and parent_of(fc.pid) == server.proc.pid
         assert fc.stderr.readline().startswith(f"fc: instance {instance}, ")
+        yield server, fc
     finally:
         server.stop()
+
+
+def test_a_stopped_server_stops_its_children_first(tmp_path, instance):
+    with own_server_with_an_fc(tmp_path, instance) as (server, fc):
+        pass
     assert server.proc.returncode == 0
     assert fc.wait(timeout=1) == 0 and "fc: stopped after 0 flights" in stop(fc)   # SIGTERM'd, in its own way
     assert not Path(server.path).parent.exists()
@@ -163,26 +172,16 @@ def test_an_edited_tree_gets_a_plain_python_until_the_server_is_restarted(tmp_pa
 
 
 def test_a_child_deaf_to_sigterm_is_killed_when_the_server_stops(tmp_path, instance):
-    server = forkserver.Server(list(PRELOAD), env=ENV)
-    try:
-        assert server.ready()
-        fc = forkserver.spawn("fc", ["--instance", str(instance), "--log-dir", str(tmp_path)], ENV, server.path)
-        assert fc.stderr.readline().startswith(f"fc: instance {instance}, ")
+    with own_server_with_an_fc(tmp_path, instance) as (server, fc):
         os.kill(fc.pid, signal.SIGSTOP)            # a stopped process takes no SIGTERM
         t0 = time.monotonic()
-    finally:
-        server.stop()
     assert server.proc.returncode == 0
     assert forkserver.STOP_GRACE_S <= time.monotonic() - t0 < forkserver.STOP_GRACE_S + 5
     assert fc.wait(timeout=1) == -signal.SIGKILL
 
 
 def test_a_dead_server_leaves_its_child_running_and_waitable(tmp_path, instance):
-    server = forkserver.Server(list(PRELOAD), env=ENV)
-    try:
-        assert server.ready()
-        fc = forkserver.spawn("fc", ["--instance", str(instance), "--log-dir", str(tmp_path)], ENV, server.path)
-        assert fc.stderr.readline().startswith(f"fc: instance {instance}, ")
+    with own_server_with_an_fc(tmp_path, instance) as (server, fc):
         server.proc.kill()
         server.proc.wait()
         assert fc.poll() is None                   # its status can no longer come, but it runs
@@ -190,5 +189,3 @@ def test_a_dead_server_leaves_its_child_running_and_waitable(tmp_path, instance)
             fc.wait(timeout=0.3)
         fc.terminate()                             # still reachable by its pidfd
         assert fc.wait(timeout=10) == 255          # ended; its status went with the server
-    finally:
-        server.stop()
