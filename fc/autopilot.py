@@ -27,7 +27,7 @@ from pathlib import Path
 from pymavlink.dialects.v20 import common as mav
 
 from fc import compiled_step as kernel
-from fc import executor
+from fc import executor, lockstep
 from fc.authority import Authority
 from fc.commands import CommandTable
 from fc.control import ControlModel
@@ -67,6 +67,7 @@ def warm_up() -> None:
     """Compile (or load from numba's cache) what the loop runs compiled — the control step,
     the path spline, the lockstep frames — so a flight never waits on the compiler."""
     kernel.warm_up()
+    lockstep.warm_up()
     executor.warm_up()
     wire.warm_up()
 
@@ -251,9 +252,12 @@ class Autopilot:
 
     # -- simulator link --------------------------------------------------------------
     def _on_sim(self, data: bytes, addr) -> None:
-        found, sample = self.sim_end.read(data)   # the hot path: ODOMETRY + EXTENDED_SYS_STATE
+        end = self.sim_end
+        found, stamp = end.parse(data)   # the hot path: ODOMETRY + EXTENDED_SYS_STATE
         if found == 1:
-            self.vehicle.on_sample(sample, time.monotonic())
+            now = time.monotonic()
+            if not self.vehicle.on_state(stamp, end.state, now):
+                self.vehicle.on_sample(end.sample(stamp), now)
         if found != wire.NOT_FAST:
             return
         msgs, _ = simlink.parse_datagram(self.sim_mav, data)

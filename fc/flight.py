@@ -15,12 +15,14 @@ from pymavlink.dialects.v20 import common as mav
 import numpy as np
 
 from fc import compiled_step as kernel
+from fc import lockstep
 from fc.control import Controller, Reference
 from fc.control.controller import Memory
 from fc.executor import Plan
 from fc.step import Compiled, control_step_plain, memory_from, memory_values
-from quadlib import flightlog
+from quadlib import flightlog, simlink
 from quadlib.simlink import VehicleSample
+from fc.lockstep import TAKEOFF_CLEARANCE_M  # noqa: F401 - where the tests and readers look for it
 
 
 class Outcome(enum.Enum):
@@ -58,10 +60,11 @@ class Outcome(enum.Enum):
         return mav.MAV_SEVERITY_ERROR
 
 
-# A touchdown in a takeoff leg before the vehicle has risen this far above where it lifted
-# off is a hop at lift-off (thrust just above the weight, a noisy state, a gust), not a
-# landing: the takeoff goes on, as PX4's land detector would not call it landed either.
-TAKEOFF_CLEARANCE_M = 0.05
+# outcomes by fc.lockstep's codes (its judge decides them)
+ENDINGS = {lockstep.CRASHED: Outcome.CRASHED, lockstep.COMPLETED: Outcome.COMPLETED,
+           lockstep.LANDED_EARLY: Outcome.LANDED_EARLY, lockstep.CONTROLLER_FAULT: Outcome.CONTROLLER_FAULT,
+           lockstep.DIVERGED_TILT: Outcome.DIVERGED_TILT, lockstep.DIVERGED_POSITION: Outcome.DIVERGED_POSITION,
+           lockstep.DIVERGED_TIME: Outcome.DIVERGED_TIME}
 LOG_ROWS = 8192   # rows a flight's log starts with (a figure-8 takes 7,300); it doubles when full
 
 
@@ -92,9 +95,8 @@ class Flight:
             self._k, self._out, self._pid = c.k, c.out, c.pid
             self._inp = np.zeros(kernel.N_IN)
             self._carry(self._memory)
-        self.airborne = False
-        self.liftoff_z = 0.0      # altitude at the last lift-off, and the most risen above it since
-        self.risen_m = 0.0
+        self._air = np.zeros(3)   # airborne, the altitude at the last lift-off, the most risen above it since
+        self._state = np.zeros(15)   # step()'s sample, as quadlib.wire.get_state writes one
         self.outcome: Outcome | None = None
         self.in_mission = in_mission
         self.seq = -1
@@ -122,34 +124,74 @@ class Flight:
                                   jerk_m_s3=tuple(r[9:12]), snap_m_s4=tuple(r[12:15]))
         return self._ref
 
+    @property
+    def compiled(self) -> bool:
+        """Whether steps run the compiled period (numba there), so ``step_state`` may be called."""
+        return self._compiled
+
+    @property
+    def airborne(self) -> bool:
+        return self._air[lockstep.AIRBORNE] != 0.0
+
+    @property
+    def liftoff_z(self) -> float:
+        return float(self._air[lockstep.LIFTOFF_Z])
+
+    @property
+    def risen_m(self) -> float:
+        return float(self._air[lockstep.RISEN])
+
     def step(self, s: VehicleSample) -> tuple:
         """Commands answering sample ``s``; sets ``outcome`` when the flight is over."""
+        if self._compiled:
+            st = self._state
+            st[:kernel.LAST] = (*s.pos_ned_m, *s.vel_ned_m_s, *s.q_ned_frd, *s.rates_frd_rad_s)
+            return self.step_state(s.time_usec, st, s.landed, s.crashed, s)
         t = (s.time_usec - self.t0_us) * 1e-6
         tau = (s.time_usec - self.plan_t0_us) * 1e-6
-        if self._n == len(self._log):
-            self._log = np.concatenate([self._log, np.empty_like(self._log)])
-        if self._compiled:
-            inp = self._inp
-            self.seq, self.kind = self.plan.fill(tau, inp, kernel.RPOS)
-            self._ref = None
-            inp[:kernel.LAST] = (*s.pos_ned_m, *s.vel_ned_m_s, *s.q_ned_frd, *s.rates_frd_rad_s)
-            fault = kernel.period(self._k, inp, self._out, self._log[self._n], t, float(self.seq))
-            if fault == 0.0:
-                self._n += 1
-                o = self._out.tolist()
-                self.controls = tuple(o[kernel.CMD:kernel.CMD + 4])
-                self.outcome = self._judge(s, t, o[kernel.X:kernel.X + 12], inp[kernel.RPOS:kernel.RPOS + 3].tolist(),
-                                           False)
-            else:   # a non-finite input: the readable path reports the fault
-                self._step_plain(s, t, self.last_ref, self.memory)
-                self._carry(self._memory)
-        else:
-            ref, self.seq, self.kind = self.plan.reference(tau)
-            self._ref = ref
-            self._step_plain(s, t, ref, self._memory)
+        self._grow()
+        ref, self.seq, self.kind = self.plan.reference(tau)
+        self._ref = ref
+        self._step_plain(s, t, ref, self._memory)
         if self.outcome is not None:
             self._stop_rotors()
         return self.controls
+
+    def step_state(self, time_usec: int, state, landed: bool, crashed: bool, s: VehicleSample | None = None) -> tuple:
+        """``step`` on the compiled path for a sample held as an array (the 13 values of
+        quadlib.wire.get_state, which the FC's lockstep link reads straight into one): the
+        reference, then the period and the judge in one compiled call (fc.lockstep). ``s``,
+        the same sample as a VehicleSample, is built from ``state`` if the readable path
+        needs it (a non-finite input)."""
+        t = (time_usec - self.t0_us) * 1e-6
+        tau = (time_usec - self.plan_t0_us) * 1e-6
+        self._grow()
+        inp = self._inp
+        self.seq, self.kind = self.plan.fill(tau, inp, kernel.RPOS)
+        self._ref = None
+        lim = self.limits
+        code = lockstep.period_judged(self._k, inp, self._out, self._log[self._n], t, float(self.seq), state,
+                                      self._air, crashed, landed, self.kind == "takeoff",
+                                      self.kind == "land" and self.in_mission, lim.tilt_max_rad, lim.pos_err_max_m,
+                                      lim.time_max_s)
+        if code != lockstep.FAULTED:
+            self._n += 1
+            self.controls = tuple(self._out[kernel.CMD:kernel.CMD + 4].tolist())
+            self.outcome = ENDINGS.get(code)
+            if self.outcome is not None:
+                self._stop_rotors()
+        else:   # a non-finite input: the readable path reports the fault
+            if s is None:
+                s = simlink.sample_from_state(time_usec, state[:kernel.LAST].tolist(), landed, crashed)
+            self._step_plain(s, t, self.last_ref, self.memory)
+            self._carry(self._memory)
+            if self.outcome is not None:
+                self._stop_rotors()
+        return self.controls
+
+    def _grow(self) -> None:
+        if self._n == len(self._log):
+            self._log = np.concatenate([self._log, np.empty_like(self._log)])
 
     def _stop_rotors(self) -> None:
         self.controls = (0.0, 0.0, 0.0, 0.0)
@@ -182,29 +224,12 @@ class Flight:
         self.outcome = self._judge(s, t, x, ref.pos_m, r.output.fault)
 
     def _judge(self, s, t, x, ref_pos, fault):
-        if s.crashed:
-            return Outcome.CRASHED
-        if not s.landed:
-            if not self.airborne:
-                self.liftoff_z = x[6]
-            self.airborne = True
-            self.risen_m = max(self.risen_m, x[6] - self.liftoff_z)
-        elif self.airborne:
-            if self.kind == "takeoff" and self.risen_m < TAKEOFF_CLEARANCE_M:
-                self.airborne, self.risen_m = False, 0.0    # a hop at lift-off: still taking off
-            else:
-                return Outcome.COMPLETED if (self.kind == "land" and self.in_mission) else Outcome.LANDED_EARLY
-        if fault:
-            return Outcome.CONTROLLER_FAULT
-        tilt = math.acos(max(-1.0, min(1.0, math.cos(x[0]) * math.cos(x[2]))))
-        if tilt > self.limits.tilt_max_rad:
-            return Outcome.DIVERGED_TILT
-        err = math.dist((x[8], x[10], x[6]), ref_pos)
-        if err > self.limits.pos_err_max_m:
-            return Outcome.DIVERGED_POSITION
-        if t > self.limits.time_max_s:
-            return Outcome.DIVERGED_TIME
-        return None
+        lim = self.limits
+        code = lockstep.judge(self._air, s.crashed, s.landed, self.kind == "takeoff",
+                              self.kind == "land" and self.in_mission, bool(fault), x[0], x[2], x[6], x[8], x[10],
+                              ref_pos[0], ref_pos[1], ref_pos[2], t, lim.tilt_max_rad, lim.pos_err_max_m,
+                              lim.time_max_s)
+        return ENDINGS.get(code)
 
     def abort(self, outcome: Outcome) -> None:
         if self.outcome is None:

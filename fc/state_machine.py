@@ -31,7 +31,7 @@ from fc.telemetry import SIM_HEALTHY_S
 from quadlib import frames, modes
 from quadlib import mission as M
 from quadlib.modes import SUB_LAND, SUB_LOITER, SUB_MISSION, SUB_NAMES, SUB_RTL, SUB_TAKEOFF
-from quadlib.simlink import VehicleSample
+from quadlib.simlink import ON_GROUND, QUALITY_CRASHED, VehicleSample, sample_from_state
 
 ACCEPTED, DENIED, FAILED = mav.MAV_RESULT_ACCEPTED, mav.MAV_RESULT_DENIED, mav.MAV_RESULT_FAILED
 TEMPORARILY_REJECTED = mav.MAV_RESULT_TEMPORARILY_REJECTED
@@ -73,7 +73,8 @@ class VehicleStateMachine:
         self._flight_ended, self._ack = flight_ended, ack
         self.armed = False
         self.sub_mode = SUB_LOITER
-        self.sample: VehicleSample | None = None
+        self._sample: VehicleSample | None = None
+        self._raw = None                     # (stamp, values, landed): a sample on_state took, not yet made one
         self.flight: Flight | None = None
         self.flights_flown = 0
         self.last_sim_s = -math.inf          # when the last sample came
@@ -157,12 +158,42 @@ class VehicleStateMachine:
         if self.pending_reset is not None:
             self.pending_reset.sim_result = result
 
+    def on_state(self, time_usec: int, state, now: float) -> bool:
+        """``on_sample`` for the lockstep hot path: a sample quadlib.wire.get_state read into
+        ``state`` (15 values: its landed state and quality last), answered in a compiled flight
+        without making its VehicleSample, which ``sample`` makes when it is asked for. False,
+        having changed nothing, for a sample that needs ``on_sample``: no flight or a plain one,
+        a stamp not past the last answered, a crash, a landed state that changed, a reset."""
+        f = self.flight
+        landed = bool(state[14] == ON_GROUND)
+        if (f is None or not f.compiled or time_usec <= self.answered_us or state[13] == QUALITY_CRASHED
+                or self.pending_reset is not None or self._sample is None or landed != self._sample.landed):
+            return False
+        self.last_sim_s = now
+        self._raw = (time_usec, state.copy(), landed)
+        self._answer(f, time_usec, f.step_state(time_usec, state, landed, False))
+        return True
+
+    @property
+    def sample(self) -> VehicleSample | None:
+        """The last sample from the simulator."""
+        if self._raw is not None:
+            time_usec, v, landed = self._raw
+            self._sample, self._raw = sample_from_state(time_usec, v.tolist(), landed, False), None
+        return self._sample
+
+    @sample.setter
+    def sample(self, s: VehicleSample | None) -> None:
+        self._sample, self._raw = s, None
+
     def _step(self, s: VehicleSample) -> None:
         """One lockstep step: commands for ``s``, sent unless the flight just ended."""
         f = self.flight
-        controls = f.step(s)
-        self.answered_us = s.time_usec
-        self.answer = self._encode(s.time_usec, controls)
+        self._answer(f, s.time_usec, f.step(s))
+
+    def _answer(self, f: Flight, time_usec: int, controls) -> None:
+        self.answered_us = time_usec
+        self.answer = self._encode(time_usec, controls)
         if self.sub_mode == SUB_TAKEOFF and not f.in_mission and f.kind == "hold" and f.outcome is None:
             self.sub_mode = SUB_LOITER         # at the takeoff's altitude: hold there, as PX4 does
             self._publish(HEARTBEAT)

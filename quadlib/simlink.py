@@ -77,6 +77,13 @@ class VehicleSample(NamedTuple):
     crashed: bool
 
 
+def sample_from_state(time_usec: int, v, landed: bool, crashed: bool) -> VehicleSample:
+    """The sample of quadlib.wire.get_state's values ``v`` (a list: NED position, velocity,
+    quaternion, FRD rates)."""
+    return VehicleSample(time_usec, (v[0], v[1], v[2]), (v[3], v[4], v[5]), (v[6], v[7], v[8], v[9]),
+                         (v[10], v[11], v[12]), landed, crashed)   # positional, tuples written out: the cheapest
+
+
 def new_mavlink(system_id: int, component_id: int):
     """A pymavlink MAVLink 2 codec that turns junk into bad-data messages, never exceptions."""
     from pymavlink.dialects.v20 import common as mavlink

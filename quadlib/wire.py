@@ -218,18 +218,22 @@ class FcEnd:
 
     def __init__(self, mav):
         self.mav = mav
-        self._state, self._tx = np.zeros(15), np.zeros(128, np.uint8)
+        self.state, self._tx = np.zeros(15), np.zeros(128, np.uint8)
+
+    def parse(self, data: bytes):
+        """get_state into ``state`` (reused: valid until the next call): (found, time_usec)."""
+        return get_state(data, self.state)
+
+    def sample(self, time_usec: int):
+        """The VehicleSample of the state ``parse`` read."""
+        v = self.state.tolist()
+        return simlink.sample_from_state(time_usec, v, v[14] == simlink.ON_GROUND, v[13] == simlink.QUALITY_CRASHED)
 
     def read(self, data: bytes):
         """(found, sample) as get_state: (1, the sample), (0, None) for a clean datagram
         without state, (NOT_FAST, None) for one to hand to pymavlink."""
-        found, stamp = get_state(data, self._state)
-        if found != 1:
-            return found, None
-        v = self._state.tolist()   # positional, tuples written out: 1.4 µs less a step than keywords and slices
-        return 1, simlink.VehicleSample(stamp, (v[0], v[1], v[2]), (v[3], v[4], v[5]), (v[6], v[7], v[8], v[9]),
-                                        (v[10], v[11], v[12]), v[14] == simlink.ON_GROUND,
-                                        v[13] == simlink.QUALITY_CRASHED)
+        found, stamp = get_state(data, self.state)
+        return (1, self.sample(stamp)) if found == 1 else (found, None)
 
     def controls(self, time_usec: int, controls) -> bytes:
         m = self.mav

@@ -475,3 +475,59 @@ def test_states_that_do_not_move_time_on_count_as_a_lost_simulator():
     assert p.vehicle.flight is None and not p.vehicle.armed
     (flight, _), = p.ended
     assert flight.outcome is Outcome.SIM_LOST
+
+
+def test_the_hot_path_answers_as_on_sample_does_and_leaves_it_what_it_cannot_answer():
+    """GIVEN the same mission flown twice WHEN one flight is fed VehicleSamples (on_sample) and
+    the other the simulator's own frames read as the FC's loop reads them (quadlib.wire's
+    FcEnd.parse, then on_state, else on_sample) THEN both answer the same commands at the same
+    stamps, log the harness bits, most steps take the hot path, the sample it holds is the
+    one on_sample would hold, and a state it turns down (a repeat, a landed state that
+    changed) leaves everything as it was."""
+    from harness.closed_loop import fly_mission
+    from quadlib import simlink, wire
+    from sitl import telemetry
+    from sitl.world import SimVehicle
+
+    def fly(hot: bool):
+        p = Parts(HOP)
+        sim = SimVehicle(VEHICLE, start_position_m=START_ENU)
+        rng = telemetry.noise_generator(sim)
+        codec, end = simlink.new_mavlink(1, 1), wire.FcEnd(simlink.new_mavlink(1, 1))
+        taken, turned_down = [], []
+
+        def feed(s):
+            if not hot:
+                return p.feed(s)
+            found, stamp = end.parse(simlink.encode_sample(codec, s))
+            assert found == 1 and end.sample(stamp) == s
+            before = (p.vehicle.answered_us, p.vehicle.answer, p.vehicle.sample, len(p.answers))
+            if p.vehicle.on_state(stamp, end.state, p.now):
+                taken.append(stamp)
+                assert p.vehicle.sample == s
+            else:
+                turned_down.append(before == (p.vehicle.answered_us, p.vehicle.answer, p.vehicle.sample,
+                                              len(p.answers)))
+                p.vehicle.on_sample(end.sample(stamp), p.now)
+        feed(telemetry.sample(sim, 0, rng))
+        assert p.vehicle.set_mode(SUB_MISSION) and p.vehicle.arm(p.now) == ACCEPTED
+        while p.vehicle.flight is not None:
+            t_us, controls = p.answers[-1]
+            if hot and t_us == 100 * PERIOD_US:          # a repeat: answered again, the same bits
+                feed(telemetry.sample(sim, t_us, rng))
+                assert p.answers[-1] == p.answers[-2]
+            sim.advance(telemetry.rotor_command(sim, controls), PERIOD_US * 1e-6)
+            feed(telemetry.sample(sim, t_us + PERIOD_US, rng))
+        (flight, _), = p.ended
+        return p, flight, taken, turned_down
+
+    plain, plain_flight, _, _ = fly(hot=False)
+    hot, hot_flight, taken, turned_down = fly(hot=True)
+    assert hot_flight.outcome is plain_flight.outcome is Outcome.COMPLETED
+    repeat = [k for k in range(1, len(hot.answers)) if hot.answers[k] == hot.answers[k - 1]]
+    assert len(repeat) == 1 and hot.answers[:repeat[0]] + hot.answers[repeat[0] + 1:] == plain.answers
+    assert np.array_equal(np.array(hot_flight.rows), np.array(plain_flight.rows))
+    reference = fly_mission(VEHICLE, VEHICLE, Parts(HOP).store, HOP, HOME, start_position_m=START_ENU)
+    assert np.array_equal(np.array(hot_flight.rows), np.array(reference.rows))
+    steps = len(hot_flight.rows)
+    assert len(taken) > 0.95 * steps and all(turned_down) and len(turned_down) >= 4   # ground, lift-off, repeat, touchdown

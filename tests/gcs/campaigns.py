@@ -19,9 +19,13 @@ land: start
 ARGS = ("--controller", "pid", "--particles", "3", "--iterations", "3", "--seed", "7")
 
 
-def tune(mission, out, *extra, wait=True):
+def tune(mission, out, *extra, wait=True, own_pairs=False):
+    """``gcs tune`` with the ARGS above; its pairs forked from this worker's fork server, or
+    with ``own_pairs`` new interpreters that are its children (for a test that finds them
+    with ``children``)."""
     cmd = [sys.executable, "-m", "gcs", "tune", *ARGS, "--mission", str(mission), "--out", str(out), *extra]
-    proc = subprocess.Popen(cmd, stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True, env=OWN_CHILDREN_ENV)
+    proc = subprocess.Popen(cmd, stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True,
+                            env=OWN_CHILDREN_ENV if own_pairs else None)
     if not wait:
         return proc
     stdout, stderr = proc.communicate(timeout=600)
@@ -60,6 +64,8 @@ def trials(out: Path) -> dict:
 
 
 def children(pid: int, module: str) -> list[int]:
+    """The ``python -m module`` processes whose parent is ``pid`` (a campaign run with
+    ``own_pairs``, or a Dask worker started with OWN_CHILDREN_ENV)."""
     found = []
     for entry in Path("/proc").iterdir():
         if not entry.name.isdigit():

@@ -34,7 +34,7 @@ def test_two_workers_give_the_one_worker_result_bit_for_bit(mission, reference, 
 
 def test_killed_campaign_resumes_to_the_same_result_without_reflying(mission, reference, tmp_path):
     out = tmp_path / "killed"
-    proc = tune(mission, out, "--workers", "2", wait=False)
+    proc = tune(mission, out, "--workers", "2", wait=False, own_pairs=True)
     log = wait_for_trials(out, 4)
     kids = children(proc.pid, "fc") + children(proc.pid, "sitl")
     assert kids
@@ -58,7 +58,7 @@ def test_killed_campaign_resumes_to_the_same_result_without_reflying(mission, re
 
 def test_a_flight_controller_killed_mid_campaign_is_restarted_and_its_trial_reflown(mission, reference, tmp_path):
     out = tmp_path / "fcdies"
-    proc = tune(mission, out, "--workers", "1", wait=False)
+    proc = tune(mission, out, "--workers", "1", wait=False, own_pairs=True)
     wait_for_trials(out, 2)
     fcs = children(proc.pid, "fc")
     assert fcs

@@ -27,11 +27,14 @@ CONNECT_PROMISE_S = 10.0      # README: "a scheduler that cannot be reached with
 class Cluster:
     """``dask scheduler`` and ``dask worker`` processes (no nanny: a killed worker stays dead)."""
 
-    def __init__(self, cwd, workers: int = 2):
-        """Processes run in ``cwd``, so ``python -m`` imports a quadtune found there first."""
+    def __init__(self, cwd, workers: int = 2, own_pairs: bool = True):
+        """Processes run in ``cwd``, so ``python -m`` imports a quadtune found there first; the
+        workers' pairs are their children (``children`` finds them), or with ``own_pairs``
+        False forked from this pytest worker's fork server."""
         self.address = f"tcp://127.0.0.1:{_free_port()}"
         port = self.address.rsplit(":", 1)[1]
-        quiet = dict(cwd=cwd, stdout=subprocess.DEVNULL, stderr=subprocess.DEVNULL, env=OWN_CHILDREN_ENV)
+        quiet = dict(cwd=cwd, stdout=subprocess.DEVNULL, stderr=subprocess.DEVNULL,
+                     env=OWN_CHILDREN_ENV if own_pairs else None)
         self.scheduler = subprocess.Popen([sys.executable, "-m", "distributed.cli.dask_scheduler", "--host",
                                            "127.0.0.1", "--port", port, "--no-dashboard"], **quiet)
         self.workers = [subprocess.Popen([sys.executable, "-m", "distributed.cli.dask_worker", self.address,
@@ -53,7 +56,7 @@ class Cluster:
 
 @pytest.fixture(scope="module")
 def cluster(tmp_path_factory):
-    c = Cluster(tmp_path_factory.mktemp("cluster"))
+    c = Cluster(tmp_path_factory.mktemp("cluster"), own_pairs=False)
     yield c
     c.close()
 

@@ -65,7 +65,7 @@ def stop_between_flights(campaign_pid: int, fc_pid: int) -> None:
 def test_a_hung_flight_controller_is_replaced_and_its_trial_reflown_with_the_same_result(mission, reference,
                                                                                          tmp_path):
     out = tmp_path / "hung"
-    proc = tune(mission, out, "--workers", "1", wait=False)
+    proc = tune(mission, out, "--workers", "1", wait=False, own_pairs=True)
     hung = None
     try:
         wait_for_trials(out, 2)

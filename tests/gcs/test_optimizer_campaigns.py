@@ -100,7 +100,7 @@ def test_killed_two_worker_campaign_resumes_to_the_one_worker_result(name, missi
     out = tmp_path / name
     # optuna-tpe with a storage too: the study of a killed campaign ends with each candidate once
     store = ("--storage", f"sqlite:///{tmp_path / 'study.db'}") if name == "optuna-tpe" else ()
-    proc = tune(mission, out, "--optimizer", name, *BUDGET, "--workers", "2", *store, wait=False)
+    proc = tune(mission, out, "--optimizer", name, *BUDGET, "--workers", "2", *store, wait=False, own_pairs=True)
     log = wait_for_trials(out, 4)
     kids = children(proc.pid, "fc") + children(proc.pid, "sitl")
     proc.send_signal(signal.SIGKILL)

@@ -1,0 +1,92 @@
+"""A flight's lockstep period after its reference: the sample into the period's input, the
+control period (fc.compiled_step.period), and the flight's judge of how it ends — one
+compiled call, so that the FC's answer to a simulator state spends its time in compiled
+code, not in the interpreter between numba calls (issue 18: the link's cost per step).
+
+``judge`` is the one text of the flight's end conditions (fc.flight.Flight._judge calls it
+on the readable path too); ``period_judged`` is what Flight.step runs when numba is there.
+Outcome codes are indexes into fc.flight's ENDINGS.
+"""
+from __future__ import annotations
+
+import math
+
+from fc import compiled_step as kernel
+from fc import vehicle_state
+from fc.control import backstepping, mixer, outer, pid, smc, types
+from quadlib import frames
+from quadlib.jit import cache_follows, njit
+
+NONE, CRASHED, COMPLETED, LANDED_EARLY, CONTROLLER_FAULT, DIVERGED_TILT, DIVERGED_POSITION, DIVERGED_TIME = range(8)
+FAULTED = -1                 # period_judged: a non-finite input, nothing carried; the readable path takes over
+AIRBORNE, LIFTOFF_Z, RISEN = 0, 1, 2   # the judge's memory, a float64 array of 3
+# A touchdown in a takeoff leg before the vehicle has risen this far above where it lifted
+# off is a hop at lift-off (thrust just above the weight, a noisy state, a gust), not a
+# landing: the takeoff goes on, as PX4's land detector would not call it landed either.
+TAKEOFF_CLEARANCE_M = 0.05
+
+
+@njit(cache=True)
+def judge(air, crashed, landed, takeoff_leg, landing_in_mission, fault, roll, pitch, z, x, y,
+          ref_x, ref_y, ref_z, t, tilt_max, pos_err_max, time_max):
+    """How the flight ends at this step (an outcome code, NONE to go on), from the simulator's
+    flags, the control state (roll, pitch, and the ENU position x, y, z up) and the reference
+    position; ``air`` (AIRBORNE, LIFTOFF_Z, RISEN) is updated as the vehicle lifts off and
+    lands."""
+    if crashed:
+        return CRASHED
+    if not landed:
+        if air[AIRBORNE] == 0.0:
+            air[LIFTOFF_Z] = z
+        air[AIRBORNE] = 1.0
+        air[RISEN] = max(air[RISEN], z - air[LIFTOFF_Z])
+    elif air[AIRBORNE] != 0.0:
+        if takeoff_leg and air[RISEN] < TAKEOFF_CLEARANCE_M:
+            air[AIRBORNE], air[RISEN] = 0.0, 0.0    # a hop at lift-off: still taking off
+        else:
+            return COMPLETED if landing_in_mission else LANDED_EARLY
+    if fault:
+        return CONTROLLER_FAULT
+    tilt = math.acos(max(-1.0, min(1.0, math.cos(roll) * math.cos(pitch))))
+    if tilt > tilt_max:
+        return DIVERGED_TILT
+    dx, dy, dz = x - ref_x, y - ref_y, z - ref_z
+    if math.sqrt(dx * dx + dy * dy + dz * dz) > pos_err_max:
+        return DIVERGED_POSITION
+    if t > time_max:
+        return DIVERGED_TIME
+    return NONE
+
+
+@njit(cache=True)
+def period_judged(k, inp, out, row, t, seq, state, air, crashed, landed, takeoff_leg, landing_in_mission,
+                  tilt_max, pos_err_max, time_max):
+    """The sample ``state`` (NED position, velocity, quaternion, FRD rates: the 13 values of
+    quadlib.wire.get_state) into inp, ``kernel.period`` (the step, the log row, the carried
+    memory), then ``judge``. Returns the outcome code, or FAULTED (the period's fault: no row,
+    nothing carried)."""
+    for j in range(kernel.LAST):
+        inp[j] = state[j]
+    if kernel.period(k, inp, out, row, t, seq) != 0.0:
+        return FAULTED
+    x = kernel.X
+    return judge(air, crashed, landed, takeoff_leg, landing_in_mission, False, out[x], out[x + 2], out[x + 6],
+                 out[x + 8], out[x + 10], inp[kernel.RPOS], inp[kernel.RPOS + 1], inp[kernel.RPOS + 2], t,
+                 tilt_max, pos_err_max, time_max)
+
+
+def warm_up() -> None:
+    """Compile (or load from the cache) before a process opens its sockets."""
+    import numpy as np
+
+    for law, n in (("smc", 12), ("backstepping", 8), ("pid", 13)):
+        k = np.ones(kernel.GAINS + n)
+        k[kernel.LAW] = kernel.LAW_ID[law]
+        inp, state = np.zeros(kernel.N_IN), np.zeros(15)
+        state[kernel.Q] = 1.0
+        period_judged(k, inp, np.zeros(kernel.N_OUT), np.zeros(32), 0.0, 0.0, state, np.zeros(3), False, True,
+                      False, False, 1.2, 5.0, 300.0)
+    judge(np.zeros(3), False, True, False, False, True, 0.0, 0.0, 0.0, 0.0, 0.0, 0.0, 0.0, 0.0, 0.0, 1.2, 5.0, 300.0)
+
+
+cache_follows(__name__, kernel, backstepping, mixer, outer, pid, smc, types, vehicle_state, frames)   # as compiled_step
