@@ -7,7 +7,6 @@ flight began (mission start).
 from __future__ import annotations
 
 import enum
-import math
 from dataclasses import dataclass
 
 from pymavlink.dialects.v20 import common as mav
@@ -22,7 +21,6 @@ from fc.executor import Plan
 from fc.step import Compiled, control_step_plain, memory_from, memory_values
 from quadlib import flightlog, simlink
 from quadlib.simlink import VehicleSample
-from fc.lockstep import TAKEOFF_CLEARANCE_M  # noqa: F401 - where the tests and readers look for it
 
 
 class Outcome(enum.Enum):

@@ -9,7 +9,8 @@ import pytest
 
 from fc.control import ControlModel
 from fc.executor import hold_plan, takeoff_plan
-from fc.flight import TAKEOFF_CLEARANCE_M, Flight, Outcome
+from fc.flight import Flight, Outcome
+from fc.lockstep import TAKEOFF_CLEARANCE_M
 from fc.param_store import ParamStore
 from gcs import missionfile, reproduce
 from harness.closed_loop import fly_mission
