@@ -21,7 +21,7 @@ def test_bench_runs_at_a_tiny_size(tmp_path):
     r = subprocess.run([sys.executable, "-m", "harness.bench", "--mission", str(mission), "--repeat", "1",
                         "--campaign-missions", "1", "--workers", "2", "--json", str(out), "--out", str(tmp_path / "b"),
                         "--figure", str(tmp_path / "bench.png")],
-                       capture_output=True, text=True, timeout=600)
+                       capture_output=True, text=True, timeout=1800)   # ~110 s idle; 600 s ran out beside a campaign
     assert r.returncode == 0, r.stderr
     b = json.loads(out.read_text())
     assert b["bit_identical"] is True and b["control_steps"] > 100
