@@ -129,7 +129,7 @@ class Flight:
 
     @property
     def airborne(self) -> bool:
-        return self._air[lockstep.AIRBORNE] != 0.0
+        return bool(self._air[lockstep.AIRBORNE] != 0.0)
 
     @property
     def liftoff_z(self) -> float:
@@ -175,6 +175,10 @@ class Flight:
         if code != lockstep.FAULTED:
             self._n += 1
             self.controls = tuple(self._out[kernel.CMD:kernel.CMD + 4].tolist())
+            if code == lockstep.NEAR_POSITION_LIMIT:
+                x = self._out[kernel.X:kernel.X + 12].tolist()
+                code = lockstep.settle(code, x[8], x[10], x[6], tuple(inp[kernel.RPOS:kernel.RPOS + 3].tolist()), t,
+                                       lim.pos_err_max_m, lim.time_max_s)
             self.outcome = ENDINGS.get(code)
             if self.outcome is not None:
                 self._stop_rotors()
@@ -227,7 +231,8 @@ class Flight:
                               self.kind == "land" and self.in_mission, bool(fault), x[0], x[2], x[6], x[8], x[10],
                               ref_pos[0], ref_pos[1], ref_pos[2], t, lim.tilt_max_rad, lim.pos_err_max_m,
                               lim.time_max_s)
-        return ENDINGS.get(code)
+        return ENDINGS.get(lockstep.settle(code, x[8], x[10], x[6], tuple(ref_pos), t, lim.pos_err_max_m,
+                                           lim.time_max_s))
 
     def abort(self, outcome: Outcome) -> None:
         if self.outcome is None:

@@ -18,6 +18,10 @@ from quadlib import frames
 from quadlib.jit import cache_follows, njit
 
 NONE, CRASHED, COMPLETED, LANDED_EARLY, CONTROLLER_FAULT, DIVERGED_TILT, DIVERGED_POSITION, DIVERGED_TIME = range(8)
+# the position error within a hair of FS_POS_ERR_MAX: Python decides it with math.dist (a
+# correctly rounded norm numba has not got; the plain formula can differ from it by an ulp)
+NEAR_POSITION_LIMIT = 8
+NEAR = 1e-12
 FAULTED = -1                 # period_judged: a non-finite input, nothing carried; the readable path takes over
 AIRBORNE, LIFTOFF_Z, RISEN = 0, 1, 2   # the judge's memory, a float64 array of 3
 # A touchdown in a takeoff leg before the vehicle has risen this far above where it lifted
@@ -32,7 +36,7 @@ def judge(air, crashed, landed, takeoff_leg, landing_in_mission, fault, roll, pi
     """How the flight ends at this step (an outcome code, NONE to go on), from the simulator's
     flags, the control state (roll, pitch, and the ENU position x, y, z up) and the reference
     position; ``air`` (AIRBORNE, LIFTOFF_Z, RISEN) is updated as the vehicle lifts off and
-    lands."""
+    lands. NEAR_POSITION_LIMIT leaves the last two checks to the caller (``settle``)."""
     if crashed:
         return CRASHED
     if not landed:
@@ -51,7 +55,10 @@ def judge(air, crashed, landed, takeoff_leg, landing_in_mission, fault, roll, pi
     if tilt > tilt_max:
         return DIVERGED_TILT
     dx, dy, dz = x - ref_x, y - ref_y, z - ref_z
-    if math.sqrt(dx * dx + dy * dy + dz * dz) > pos_err_max:
+    err = math.sqrt(dx * dx + dy * dy + dz * dz)
+    if abs(err - pos_err_max) <= NEAR * pos_err_max:
+        return NEAR_POSITION_LIMIT
+    if err > pos_err_max:
         return DIVERGED_POSITION
     if t > time_max:
         return DIVERGED_TIME
@@ -73,6 +80,16 @@ def period_judged(k, inp, out, row, t, seq, state, air, crashed, landed, takeoff
     return judge(air, crashed, landed, takeoff_leg, landing_in_mission, False, out[x], out[x + 2], out[x + 6],
                  out[x + 8], out[x + 10], inp[kernel.RPOS], inp[kernel.RPOS + 1], inp[kernel.RPOS + 2], t,
                  tilt_max, pos_err_max, time_max)
+
+
+def settle(code: int, x: float, y: float, z: float, ref, t: float, pos_err_max: float, time_max: float) -> int:
+    """``judge``'s code with NEAR_POSITION_LIMIT decided: the position error as math.dist
+    gives it (what the readable judge always used), then the time."""
+    if code != NEAR_POSITION_LIMIT:
+        return code
+    if math.dist((x, y, z), ref) > pos_err_max:
+        return DIVERGED_POSITION
+    return DIVERGED_TIME if t > time_max else NONE
 
 
 def warm_up() -> None:

@@ -162,3 +162,32 @@ def test_the_tilt_failsafe_is_the_angle_between_body_z_and_up(phi, theta):
     tilt = {(0.0, 1.25): 1.25, (1.25, 0.0): 1.25, (0.95, 0.95): 1.2256, (0.8, 0.0): 0.8, (0.0, -1.15): 1.15}[(phi, theta)]
     assert math.acos(math.cos(phi) * math.cos(theta)) == pytest.approx(tilt, abs=1e-4)   # by hand
     assert outcome is (Outcome.DIVERGED_TILT if tilt > 1.2 else None)
+
+
+@pytest.mark.parametrize("limit_ulps, diverges", [(0, False), (-1, True)])
+def test_the_position_failsafe_is_decided_with_math_dist_where_the_plain_formula_rounds_differently(limit_ulps,
+                                                                                                   diverges):
+    """GIVEN a position error where math.dist (the correctly rounded norm the judge always
+    used) and sqrt(dx² + dy² + dz²) (what compiled code computes) differ by one ulp WHEN
+    FS_POS_ERR_MAX is math.dist's value (or one ulp below it) THEN the flight goes on (or
+    diverges) as math.dist says, on the readable judge and the compiled step alike."""
+    import dataclasses
+
+    from fc import compiled_step as kernel
+
+    p, q = (0.7111327441846864, 1.441513625343143, 5.28745506508756), (0.08432179134791795, -0.8257013588288071,
+                                                                       2.6437350257296615)
+    d = math.dist(p, q)
+    assert math.sqrt(sum((a - b) ** 2 for a, b in zip(p, q))) == math.nextafter(d, math.inf)   # one ulp above
+    limit = d
+    for _ in range(-limit_ulps):
+        limit = math.nextafter(limit, 0.0)
+    store = ParamStore("smc")
+    f = Flight(store.make_controller(ControlModel.from_params(VEHICLE), PERIOD_S), hold_plan(q),
+               dataclasses.replace(store.limits(), pos_err_max_m=limit), 0)
+    airborne = VehicleSample(0, (p[1], p[0], -p[2]), (0.0, 0.0, 0.0), (1.0, 0.0, 0.0, 0.0), (0.0, 0.0, 0.0), False,
+                             False)
+    x = (0.0, 0.0, 0.0, 0.0, 0.0, 0.0, p[2], 0.0, p[0], 0.0, p[1], 0.0)
+    assert f._judge(airborne, 0.1, x, q, None) is (Outcome.DIVERGED_POSITION if diverges else None)
+    f.step(airborne)                                   # the compiled step: the state, the hold at q
+    assert kernel.COMPILED and f.outcome is (Outcome.DIVERGED_POSITION if diverges else None)

@@ -497,17 +497,24 @@ def test_the_hot_path_answers_as_on_sample_does_and_leaves_it_what_it_cannot_ans
         taken, turned_down = [], []
 
         def feed(s):
+            p.now += 0.001                               # the wall clock moves: last_sim_s must follow
             if not hot:
                 return p.feed(s)
             found, stamp = end.parse(simlink.encode_sample(codec, s))
             assert found == 1 and end.sample(stamp) == s
-            before = (p.vehicle.answered_us, p.vehicle.answer, p.vehicle.sample, len(p.answers))
-            if p.vehicle.on_state(stamp, end.state, p.now):
+            v = p.vehicle
+            before = (v.answered_us, v.answer, v.last_sim_s, len(p.answers), len(p.published), len(p.texts))
+            if v.on_state(stamp, end.state, p.now):
                 taken.append(stamp)
-                assert p.vehicle.sample == s
+                assert v.last_sim_s == p.now
+                if len(taken) == 200:                    # the frame buffer reused before the sample is asked for
+                    other = s._replace(time_usec=stamp + 7, pos_ned_m=(9.0, 9.0, -9.0), rates_frd_rad_s=(1.0, 2.0, 3.0))
+                    assert end.parse(simlink.encode_sample(codec, other))[0] == 1
+                if len(taken) % 100 == 0:
+                    assert v.sample == s
             else:
-                turned_down.append(before == (p.vehicle.answered_us, p.vehicle.answer, p.vehicle.sample,
-                                              len(p.answers)))
+                turned_down.append(before == (v.answered_us, v.answer, v.last_sim_s, len(p.answers),
+                                              len(p.published), len(p.texts)))
                 p.vehicle.on_sample(end.sample(stamp), p.now)
         feed(telemetry.sample(sim, 0, rng))
         assert p.vehicle.set_mode(SUB_MISSION) and p.vehicle.arm(p.now) == ACCEPTED
