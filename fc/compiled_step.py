@@ -18,10 +18,10 @@ from collections import namedtuple
 import numpy as np
 
 from fc import vehicle_state
-from fc.control import backstepping, mixer, outer, pid, smc, types
+from fc.control import backstepping, gains, mixer, outer, pid, smc, types
 from fc.control.gains import GAINS_TYPES
 from fc.control.types import wrap_pi
-from quadlib import frames
+from quadlib import frames, params
 from quadlib.jit import COMPILED, cache_follows, njit
 from quadlib.params import CONTROLLERS, REF_ANALYTIC
 
@@ -218,4 +218,6 @@ def warm_up() -> None:
             period(k, inp, np.zeros(N_OUT), np.zeros(32), 0.0, 0.0)
 
 
-cache_follows(__name__, backstepping, mixer, outer, pid, smc, types, vehicle_state, frames)   # the compiled functions here inline these modules' code
+# the compiled functions here inline these modules' code, and freeze constants made from
+# quadlib.params (the law ids, REF_ANALYTIC) and fc.control.gains (the gain slots)
+cache_follows(__name__, backstepping, mixer, outer, pid, smc, types, vehicle_state, frames, params, gains)

@@ -13,8 +13,8 @@ import math
 
 from fc import compiled_step as kernel
 from fc import vehicle_state
-from fc.control import backstepping, mixer, outer, pid, smc, types
-from quadlib import frames
+from fc.control import backstepping, gains, mixer, outer, pid, smc, types
+from quadlib import frames, params
 from quadlib.jit import cache_follows, njit
 
 NONE, CRASHED, COMPLETED, LANDED_EARLY, CONTROLLER_FAULT, DIVERGED_TILT, DIVERGED_POSITION, DIVERGED_TIME = range(8)
@@ -106,4 +106,4 @@ def warm_up() -> None:
     judge(np.zeros(3), False, True, False, False, True, 0.0, 0.0, 0.0, 0.0, 0.0, 0.0, 0.0, 0.0, 0.0, 1.2, 5.0, 300.0)
 
 
-cache_follows(__name__, kernel, backstepping, mixer, outer, pid, smc, types, vehicle_state, frames)   # as compiled_step
+cache_follows(__name__, kernel, backstepping, mixer, outer, pid, smc, types, vehicle_state, frames, params, gains)   # as compiled_step
