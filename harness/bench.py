@@ -81,7 +81,8 @@ def machine_efficiency(mission: Mission, controller: str, workers: int, repeat: 
 def step_breakdown(mission: Mission, controller: str, steps: int = 2000) -> dict:
     """Per control step, µs, on the processes' own hot paths run in one process: the
     simulator's period (LockstepServer, compiled in flight) split into physics (its RK4
-    steps, timed again alone) and codec; the FC's decode, flight step and encode."""
+    steps, timed again alone) and codec; the FC's decode, flight step and encode, as its loop
+    runs them in flight (quadlib.wire.FcEnd.parse, Flight.step_state, FcEnd.controls)."""
     from fc.control import ControlModel
     from fc.executor import mission_plan
     from fc.flight import Flight
@@ -108,14 +109,17 @@ def step_breakdown(mission: Mission, controller: str, steps: int = 2000) -> dict
     n, h = server._steps
     for k in range(steps):
         a = pc()
-        _, s = fc_end.read(sent[-1])
+        _, stamp = fc_end.parse(sent[-1])     # as the FC's loop: the frame into an array, answered from it
         b = pc()
         if flight is None:
+            s = fc_end.sample(stamp)
             flight = Flight(ctl, mission_plan(mission.items, mission.home, frames.pos_ned_to_enu(*s.pos_ned_m),
                                               store.speeds()), store.limits(), 0)
-        controls = flight.step(s)
+            b = pc()
+        st = fc_end.state
+        controls = flight.step_state(stamp, st, st[14] == simlink.ON_GROUND, st[13] == simlink.QUALITY_CRASHED)
         c = pc()
-        answer = fc_end.controls(s.time_usec, controls)
+        answer = fc_end.controls(stamp, controls)
         d = pc()
         if flight.outcome is not None:
             steps = k + 1
