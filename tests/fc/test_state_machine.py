@@ -538,3 +538,34 @@ def test_the_hot_path_answers_as_on_sample_does_and_leaves_it_what_it_cannot_ans
     assert np.array_equal(np.array(hot_flight.rows), np.array(reference.rows))
     steps = len(hot_flight.rows)
     assert len(taken) > 0.95 * steps and all(turned_down) and len(turned_down) >= 4   # ground, lift-off, repeat, touchdown
+
+
+@pytest.mark.parametrize("case", ["crash", "reset pending", "plain flight", "no flight"])
+def test_the_hot_path_turns_down_what_on_sample_must_see(case):
+    """GIVEN a flight in its climb (or none) WHEN a state comes that on_state must not answer
+    alone — a crash, one during a reset, one for a flight on the readable path, one with no
+    flight — THEN it returns False having changed nothing, and on_sample then does what it
+    always did (a crash ends the flight CRASHED)."""
+    from quadlib import simlink, wire
+
+    p = armed_in_flight("takeoff") if case != "no flight" else Parts(HOP)
+    if case == "no flight":
+        p.ready()
+    else:
+        p.follow(100)
+    v = p.vehicle
+    if case == "reset pending":
+        v.pending_reset = object()
+    if case == "plain flight":
+        v.flight._compiled = False
+    s = sample(max(v.answered_us, 0) + PERIOD_US, (3.0, 0.0, 0.5), landed=False, crashed=(case == "crash"))
+    end = wire.FcEnd(simlink.new_mavlink(1, 1))
+    found, stamp = end.parse(simlink.encode_sample(simlink.new_mavlink(1, 1), s))
+    assert found == 1 and end.sample(stamp).crashed is (case == "crash")   # (its floats now float32)
+    before = (v.answered_us, v.answer, v.last_sim_s, v.sample, len(p.answers), len(p.published), v.flight)
+    assert v.on_state(stamp, end.state, p.now + 0.5) is False
+    assert before == (v.answered_us, v.answer, v.last_sim_s, v.sample, len(p.answers), len(p.published), v.flight)
+    if case == "crash":
+        flight = v.flight
+        v.on_sample(end.sample(stamp), p.now + 0.5)
+        assert v.flight is None and flight.outcome is Outcome.CRASHED
