@@ -180,15 +180,13 @@ class Flight:
                 code = lockstep.settle(code, x[8], x[10], x[6], tuple(inp[kernel.RPOS:kernel.RPOS + 3].tolist()), t,
                                        lim.pos_err_max_m, lim.time_max_s)
             self.outcome = ENDINGS.get(code)
-            if self.outcome is not None:
-                self._stop_rotors()
         else:   # a non-finite input: the readable path reports the fault
             if s is None:
                 s = simlink.sample_from_state(time_usec, state[:kernel.LAST].tolist(), landed, crashed)
             self._step_plain(s, t, self.last_ref, self.memory)
             self._carry(self._memory)
-            if self.outcome is not None:
-                self._stop_rotors()
+        if self.outcome is not None:
+            self._stop_rotors()
         return self.controls
 
     def _grow(self) -> None:
