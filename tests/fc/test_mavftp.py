@@ -251,9 +251,14 @@ def test_mavproxy_gets_its_parameters_within_3_s_lists_and_fetches_a_flight_log_
     with pair(instance, tmp_path, connect=False):
         log = fly_hop(instance, tmp_path)
         got = tmp_path / "fetched.npy"
-        lines = mavproxy.timed_session(14550 + 10 * instance, [(0.2, "ftp set debug 2"), (8.0, "ftp list /"),
-                                                                (2.0, f"ftp get flight-0001.npy {got}"), (4.0, "")],
-                                       cwd=tmp_path, modules="signing,cmdlong,arm,mode,param,ftp")
+        # each step waits for MAVProxy's own line that the one before it finished (its parameters, the
+        # listing's "Total size", the download's "Wrote N bytes"), not for a fixed time: a loaded machine
+        # once left the download half-written after a fixed 2 s
+        lines = mavproxy.timed_session(14550 + 10 * instance,
+                                       [(0.2, "ftp set debug 2"), (r"Received \d+ parameters", "ftp list /"),
+                                        (r"Total size", f"ftp get flight-0001.npy {got}"),
+                                        (r"Wrote \d+ bytes to ", "")],
+                                       cwd=tmp_path, modules="signing,cmdlong,arm,mode,param,ftp", wait_s=60)
     text = "\n".join(line for _, line in lines)
     detected = next(t for t, line in lines if "Detected vehicle" in line)
     received = [(t, line) for t, line in lines if re.search(r"Received \d+ parameters", line)]

@@ -8,11 +8,13 @@ simulator paces from when it moves again, never catching up the idle seconds.
 Wall time runs from MISSION_START's COMMAND_ACK to the end-of-flight report (FLIGHT_N).
 Tolerance: below, 1 % (73 ms at S = 1): the first period is sent unpaced and the ACK reaches
 us a few ms after the FC starts the flight; pacing only delays, so nothing else can make a
-flight faster. Above, 8 %: pacing never catches up, so any stall of the machine longer than
+flight faster. Above, 25 %: pacing never catches up, so any stall of the machine longer than
 one control period (4 ms at S = 1) adds its length; on this shared 2-core VM at load
-average 4.8 we measured ratios 1.001–1.017 at S = 1 and 1.017–1.045 at S = 2. The fault this
-guards against gives far less: catching up 3 s of idle makes the 7.3 s flight take about
-4.3 s at S = 1 (ratio 0.59) and run unpaced at S = 2 (ratio about 0.03)."""
+average 4.8 we measured ratios 1.001–1.017 at S = 1 and 1.017–1.045 at S = 2, and 1.12 at
+S = 2 in a CI run that shared the machine with a second whole suite (25 %, then). The fault
+this guards against gives far less: catching up 3 s of idle makes the 7.3 s flight take
+about 4.3 s at S = 1 (ratio 0.59) and run unpaced at S = 2 (ratio about 0.03); a pacing
+that ignored the speedup, or overslept each period by one, would give 2.0 — well above."""
 from __future__ import annotations
 
 import signal
@@ -29,7 +31,7 @@ from quadlib import mission as M
 from tests.pairs import claimed, hop_items
 
 IDLE_S = 3.0
-BELOW, ABOVE = 0.01, 0.08
+BELOW, ABOVE = 0.01, 0.25
 
 
 def fly_after_idle(link: Link) -> tuple[float, float]:
