@@ -12,6 +12,12 @@ import pytest
 from tests.paths import README, ROOT
 
 PROMISES = {
+    # the same OpenBLAS kernels on every machine (session 14)
+    "asks OpenBLAS for the Haswell kernels the results were flown with": [
+        "tests/quadlib/test_blas.py::test_each_process_asks_for_the_haswell_kernels_before_numpy_loads",
+        "tests/quadlib/test_blas.py::test_this_suite_runs_the_haswell_kernels_in_numpy_and_scipy"],
+    "a user's `OPENBLAS_CORETYPE` stands": [
+        "tests/quadlib/test_blas.py::test_a_users_own_coretype_stands"],
     # gcs forkserver (issue 18)
     "the same code and the same bits (a\n  test compares the flight's CSV byte for byte)": [
         "tests/gcs/test_forkserver_cli.py::test_gcs_fly_with_the_export_forks_its_pair_and_flies_the_plain_bits"],
