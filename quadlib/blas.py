@@ -1,5 +1,5 @@
-"""The same OpenBLAS kernels on every x86-64 machine, so that a flight's bits do not depend on
-the CPU it runs on.
+"""The same numerics on every x86-64 machine, so that a flight's (and a campaign's) bits do
+not depend on the CPU they run on.
 
 numpy and scipy each bundle OpenBLAS, which chooses its kernels for the CPU when it loads:
 on a CPU with AVX-512 its SkylakeX kernels, on one with AVX2 (and not AVX-512) Haswell's. They
@@ -8,14 +8,19 @@ a 2 × 2 and ``np.linalg.solve`` of a 2 × 2) differed in the last bit for 3,069
 12,020 (ω_f, period) pairs between the two (``OPENBLAS_CORETYPE`` set either way, on one
 AVX-512 machine), and a flight from other filter constants ends elsewhere: SMC seed 1's
 committed best scored 0.8448925115768747 with the SkylakeX kernels, 0.8448925358528901 (the
-recorded fitness) with Haswell's. CMA-ES (``cma``) and the others do their linear algebra
-through the same libraries. Every committed result was flown with Haswell's kernels.
+recorded fitness) with Haswell's. numpy's own loops choose too: on an AVX-512 CPU its
+``exp``, ``log``, ``arccos``, ``arctan2`` and ``power`` of arrays take AVX-512 code that differs
+in the last bit from the AVX2 code for a few per cent of inputs (the tilt and yaw of a flight
+log, the objective's limits; Optuna and cma inside). Every committed result was flown with
+Haswell's kernels and, we take it, numpy's AVX2 loops (the machines chose Haswell's kernels,
+which OpenBLAS does on AVX2 CPUs without AVX-512).
 
 ``pin()`` (run by ``import quadlib``, which fc, sitl, gcs and harness import before anything
-else) sets ``OPENBLAS_CORETYPE=Haswell`` before numpy loads, on a CPU that can run them (AVX2
-and FMA); the processes this one starts inherit it. It does nothing when the variable is set
-already (the user's choice stands), when numpy was imported first (too late: a script that
-imports numpy before quadtune gets OpenBLAS's own choice), or on a CPU without AVX2 or another
+else) asks, before numpy loads, for OpenBLAS's Haswell kernels on a CPU that can run them (AVX2
+and FMA: ``OPENBLAS_CORETYPE``) and, on an AVX-512 CPU, for numpy's AVX2 loops
+(``NPY_DISABLE_CPU_FEATURES``); the processes this one starts inherit both. A variable the user
+set (non-empty) stands. Nothing is asked when numpy was imported first (too late: a script that
+imports numpy before quadtune gets the CPU's own choice), and on a CPU without AVX2 or another
 architecture, where the last bits may differ from the committed ones. ``cores()`` reads the
 kernels each loaded OpenBLAS actually took."""
 from __future__ import annotations
@@ -40,12 +45,38 @@ def cpu_flags(path: str = "/proc/cpuinfo") -> frozenset:
     return frozenset()
 
 
-def pin() -> str | None:
-    """Ask OpenBLAS for the Haswell kernels before numpy loads it; the core type now asked for
-    (None: OpenBLAS chooses)."""
-    if "OPENBLAS_CORETYPE" not in os.environ and "numpy" not in sys.modules and NEEDS <= cpu_flags():
-        os.environ["OPENBLAS_CORETYPE"] = CORETYPE
-    return os.environ.get("OPENBLAS_CORETYPE")
+def numpy_avx512() -> str:
+    """numpy's names for its AVX-512 loops, as NPY_DISABLE_CPU_FEATURES takes them, for the
+    installed version (read from its numpy/version.py without importing numpy, nor
+    importlib.metadata: 30 ms of every process's start; 2.4 groups them as X86_V4)."""
+    import importlib.util
+    import re
+    try:
+        spec = importlib.util.find_spec("numpy")
+        with open(os.path.join(os.path.dirname(spec.origin), "version.py")) as f:
+            major, minor = (int(x) for x in re.search(r'^version = "(\d+)\.(\d+)', f.read(), re.M).groups())
+    except (AttributeError, OSError, TypeError, ValueError):
+        return ""
+    return "X86_V4" if (major, minor) >= (2, 4) else "AVX512F AVX512_SKX AVX512_ICL AVX512_SPR"
+
+
+def pin(environ=None, flags=None, numpy_loaded=None) -> dict:
+    """Before numpy loads: OpenBLAS's Haswell kernels and numpy's AVX2 loops, where the CPU
+    allows; {variable: value} of the two as they now stand (unset: the CPU's own choice).
+    ``environ``, ``flags`` (the CPU's) and ``numpy_loaded``: this process's, unless given."""
+    environ = os.environ if environ is None else environ
+    if numpy_loaded is None:
+        numpy_loaded = "numpy" in sys.modules
+    names = ("OPENBLAS_CORETYPE", "NPY_DISABLE_CPU_FEATURES")
+    if not numpy_loaded:
+        flags = cpu_flags() if flags is None else flags
+        if NEEDS <= flags and not environ.get(names[0]):
+            environ[names[0]] = CORETYPE
+        if NEEDS <= flags and "avx512f" in flags and not environ.get(names[1]):
+            value = numpy_avx512()
+            if value:
+                environ[names[1]] = value
+    return {k: environ[k] for k in names if environ.get(k)}
 
 
 def cores() -> dict[str, str]:
@@ -53,12 +84,17 @@ def cores() -> dict[str, str]:
     import ctypes
     try:
         with open("/proc/self/maps") as f:
-            paths = sorted({line.split()[-1] for line in f if "openblas" in line.rsplit("/", 1)[-1].lower()})
+            maps = [line.rstrip("\n").split(maxsplit=5) for line in f]
     except OSError:
         return {}
+    paths = sorted({m[5] for m in maps if len(m) == 6 and m[5].startswith("/") and os.path.exists(m[5])
+                    and "openblas" in os.path.basename(m[5]).lower()})
     found = {}
     for p in paths:
-        lib = ctypes.CDLL(p)
+        try:
+            lib = ctypes.CDLL(p)
+        except OSError:
+            continue
         for name in _CORENAME:
             fn = getattr(lib, name, None)
             if fn is not None:

@@ -52,9 +52,10 @@ CODE = os.path.dirname(os.path.dirname(os.path.abspath(lifecycle.__file__)))   #
 
 def _import_env(env: dict) -> dict:
     """The part of an environment that decides what an import does (numba's switches,
-    Python's paths and flags, ours read at import such as QUADTUNE_SPIN_S); not
-    PYTHONUNBUFFERED (the child's streams are the server's, unbuffered) or our own name."""
-    return {k: v for k, v in env.items() if k.startswith(("PYTHON", "NUMBA_", "QUADTUNE_"))
+    Python's paths and flags, the BLAS kernels and numpy's loops (quadlib.blas), ours read at
+    import such as QUADTUNE_SPIN_S); not PYTHONUNBUFFERED (the child's streams are the
+    server's, unbuffered) or our own name."""
+    return {k: v for k, v in env.items() if k.startswith(("PYTHON", "NUMBA_", "QUADTUNE_", "OPENBLAS_", "NPY_"))
             and k not in ("PYTHONUNBUFFERED", ENV_VAR)}
 
 

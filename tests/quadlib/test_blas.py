@@ -1,11 +1,16 @@
 """GIVEN numpy's and scipy's bundled OpenBLAS, which choose their kernels by the CPU (SkylakeX's
-on an AVX-512 CPU, Haswell's on an AVX2 one, rounding differently) WHEN a quadtune process
-starts — the FC, the simulator, the ground station, the in-process loop, or this suite — THEN
-every OpenBLAS it loads runs the Haswell kernels the committed results were flown with, read
-from the library itself (its get_corename); a user's own OPENBLAS_CORETYPE stands; and numpy
-imported before quadtune is left to OpenBLAS's choice (too late to ask). The bits themselves
+on an AVX-512 CPU, Haswell's on an AVX2 one, rounding differently), and numpy's own loops,
+which take AVX-512 code on an AVX-512 CPU WHEN a quadtune process starts — the FC, the
+simulator, the ground station, the in-process loop, or this suite — THEN every OpenBLAS it
+loads runs the Haswell kernels (read from the library itself, its get_corename) and no numpy
+float64 loop runs AVX-512 code (numpy's own introspection), where the CPU can run them; a
+user's own setting stands; numpy imported before quadtune is left to the CPU's choice (too
+late to ask); and a fork server serves only askers with its own setting. The bits themselves
 are checked by tests/results/test_committed_campaigns.py, which failed on an AVX-512 machine
-before the pin (SMC seed 1: 0.8448925115768747 against the recorded 0.8448925358528901)."""
+before the pin (SMC seed 1: 0.8448925115768747 against the recorded 0.8448925358528901).
+
+On a CPU without AVX2 and FMA nothing is asked: the tests of what a process loads then check
+that nothing was (a skip would fail the suite, tests/conftest.py)."""
 from __future__ import annotations
 
 import json
@@ -15,50 +20,104 @@ import sys
 
 import pytest
 
-from quadlib import blas
+from quadlib import blas, forkserver
 from tests.paths import ROOT
 
-CAN_PIN = blas.NEEDS <= blas.cpu_flags()
-needs_avx2 = pytest.mark.skipif(not CAN_PIN, reason="this CPU cannot run OpenBLAS's Haswell kernels (no AVX2/FMA)")
+FLAGS = blas.cpu_flags()
+CAN_PIN = blas.NEEDS <= FLAGS
+AVX512 = CAN_PIN and "avx512f" in FLAGS
+ASKED = ("OPENBLAS_CORETYPE", "NPY_DISABLE_CPU_FEATURES")
+
+REPORT = """
+import json, os
+from numpy.lib.introspect import opt_func_info
+from quadlib.blas import cores
+loops = {f: next(iter(sig.values()))["current"] for f, sig in opt_func_info(signature="float64").items() if sig}
+print(json.dumps({"cores": cores(), "loops": loops, "env": {k: os.environ.get(k) for k in %r}}))
+""" % (ASKED,)
 
 
-def loaded_cores(code: str, **env) -> dict:
-    """The kernels of each OpenBLAS a new interpreter loaded after ``code`` (the variable unset
-    unless given)."""
-    e = {k: v for k, v in os.environ.items() if k != "OPENBLAS_CORETYPE"}
+def loaded(code: str, **env) -> dict:
+    """What a new interpreter loaded after ``code``, with neither variable set unless given:
+    {"cores": {library: kernels}, "loops": {numpy float64 function: its current target}, "env"}."""
+    e = {k: v for k, v in os.environ.items() if k not in ASKED}
     e.update(env)
-    out = subprocess.run([sys.executable, "-c", code + "\nimport json; from quadlib.blas import cores; "
-                          "print(json.dumps(cores()))"], env=e, cwd=ROOT, capture_output=True, text=True,
-                         timeout=120, check=True).stdout
+    out = subprocess.run([sys.executable, "-c", code + "\nimport scipy.linalg\n" + REPORT], env=e, cwd=ROOT,
+                         capture_output=True, text=True, timeout=120, check=True).stdout
     return json.loads(out.strip().splitlines()[-1])
 
 
-@needs_avx2
-def test_this_suite_runs_the_haswell_kernels_in_numpy_and_scipy():
+def avx512_loops(got: dict) -> list:
+    return sorted(f for f, target in got["loops"].items() if "V4" in target or "512" in target)
+
+
+@pytest.mark.parametrize("package", ["fc.autopilot", "sitl.kernel", "gcs.campaign", "harness.closed_loop"])
+def test_each_process_asks_for_the_haswell_kernels_and_numpys_avx2_loops_before_numpy_loads(package):
+    got = loaded(f"import {package}")
+    assert len(got["cores"]) >= 1, got   # numpy's and scipy's own, or one shared library
+    if CAN_PIN:
+        assert set(got["cores"].values()) == {"Haswell"}, got
+        assert got["env"]["OPENBLAS_CORETYPE"] == "Haswell"
+    else:
+        assert got["env"] == {k: None for k in ASKED}
+    assert avx512_loops(got) == []
+    if AVX512:   # the control: left to itself numpy takes AVX-512 loops here, OpenBLAS its SkylakeX kernels
+        alone = loaded("import numpy")
+        assert avx512_loops(alone) and "Haswell" not in alone["cores"].values(), alone
+
+
+def test_this_suite_runs_the_kernels_and_loops_it_asked_for():
+    """This process flies the committed results in process (tests/results): its conftest
+    imported quadlib before numpy, so it runs what it asked for, as its children do."""
     import numpy  # noqa: F401
     import scipy.linalg  # noqa: F401
-    cores = blas.cores()
-    assert len(cores) == 2 and set(cores.values()) == {"Haswell"}, cores   # numpy's and scipy's own
+    from numpy.lib.introspect import opt_func_info
+    if CAN_PIN:
+        assert set(blas.cores().values()) == {os.environ["OPENBLAS_CORETYPE"]}, blas.cores()
+    if os.environ.get("NPY_DISABLE_CPU_FEATURES") == blas.numpy_avx512() == "X86_V4":
+        assert avx512_loops({"loops": {f: next(iter(sig.values()))["current"]
+                                       for f, sig in opt_func_info(signature="float64").items() if sig}}) == []
 
 
-@needs_avx2
-@pytest.mark.parametrize("package", ["fc.autopilot", "sitl.kernel", "gcs.campaign", "harness.closed_loop"])
-def test_each_process_asks_for_the_haswell_kernels_before_numpy_loads(package):
-    cores = loaded_cores(f"import {package}, scipy.linalg")
-    assert len(cores) == 2 and set(cores.values()) == {"Haswell"}, cores
+def test_a_users_own_settings_stand():
+    got = loaded("import fc.control.outer", OPENBLAS_CORETYPE="Sandybridge", NPY_DISABLE_CPU_FEATURES="X86_V3")
+    assert got["env"] == {"OPENBLAS_CORETYPE": "Sandybridge", "NPY_DISABLE_CPU_FEATURES": "X86_V3"}
+    if CAN_PIN:
+        assert set(got["cores"].values()) == {"Sandybridge"}
 
 
-@needs_avx2
-def test_a_users_own_coretype_stands():
-    assert set(loaded_cores("import fc.control.outer", OPENBLAS_CORETYPE="Sandybridge").values()) == {"Sandybridge"}
+def test_pin_asks_only_what_the_cpu_can_run_and_only_before_numpy():
+    haswell, avx512 = frozenset({"avx", "avx2", "fma"}), frozenset({"avx", "avx2", "fma", "avx512f"})
+    env = {}
+    assert blas.pin(env, haswell, numpy_loaded=False) == {"OPENBLAS_CORETYPE": "Haswell"} == env
+    env = {}
+    assert blas.pin(env, avx512, numpy_loaded=False) == {"OPENBLAS_CORETYPE": "Haswell",
+                                                          "NPY_DISABLE_CPU_FEATURES": blas.numpy_avx512()} == env
+    assert blas.numpy_avx512() == ("X86_V4" if tuple(int(x) for x in __import__("numpy").__version__.split(".")[:2])
+                                   >= (2, 4) else "AVX512F AVX512_SKX AVX512_ICL AVX512_SPR")
+    env = {}
+    assert blas.pin(env, frozenset({"avx", "sse2"}), numpy_loaded=False) == {} == env          # no AVX2
+    assert blas.pin(env, frozenset({"avx2"}), numpy_loaded=False) == {} == env                  # no FMA
+    env = {}
+    assert blas.pin(env, avx512, numpy_loaded=True) == {} == env                                  # too late
+    env = {"OPENBLAS_CORETYPE": "", "NPY_DISABLE_CPU_FEATURES": ""}                               # empty: unset
+    assert blas.pin(env, avx512, numpy_loaded=False)["OPENBLAS_CORETYPE"] == "Haswell"
+    env = {"OPENBLAS_CORETYPE": "Zen"}
+    assert blas.pin(env, haswell, numpy_loaded=False) == {"OPENBLAS_CORETYPE": "Zen"}
 
 
-def test_numpy_imported_first_is_left_to_openblas_and_nothing_is_asked():
-    e = {k: v for k, v in os.environ.items() if k != "OPENBLAS_CORETYPE"}
+def test_numpy_imported_first_is_left_to_the_cpu_and_nothing_is_asked():
+    e = {k: v for k, v in os.environ.items() if k not in ASKED}
     out = subprocess.run([sys.executable, "-c", "import numpy, os; import quadlib.blas as b; "
                           "print(b.pin(), os.environ.get('OPENBLAS_CORETYPE'))"],
                          env=e, cwd=ROOT, capture_output=True, text=True, timeout=60, check=True).stdout
-    assert out.split() == ["None", "None"]
+    assert out.split() == ["{}", "None"]
+
+
+def test_a_fork_server_serves_only_askers_with_its_own_blas_and_numpy_settings():
+    mine = forkserver._import_env({"OPENBLAS_CORETYPE": "Haswell", "NPY_DISABLE_CPU_FEATURES": "X86_V4", "HOME": "/x"})
+    assert mine == {"OPENBLAS_CORETYPE": "Haswell", "NPY_DISABLE_CPU_FEATURES": "X86_V4"}
+    assert forkserver._import_env({"OPENBLAS_CORETYPE": "SkylakeX", "NPY_DISABLE_CPU_FEATURES": "X86_V4"}) != mine
 
 
 def test_cpu_flags_are_read_from_the_flags_line(tmp_path):
