@@ -277,14 +277,18 @@ def signing_table(r: dict) -> str:
 
 def campaign_throughput(mission: Mission, controller: str, workers: int, missions: int, out: Path,
                         batches: int = 1) -> list[float]:
-    """Missions per minute once the pairs are up, ``workers`` pairs in parallel (a campaign's
-    pool): one figure per batch of ``missions``, all on the same pairs."""
+    """Missions per minute once the pairs are up and have flown once, ``workers`` pairs in
+    parallel (a campaign's pool): one figure per batch of ``missions``, all on the same pairs.
+    A first batch of one mission per pair goes untimed, as in dask_throughput: a pair's
+    first flight is slower (its pages and caches cold; 0.36 against 0.22 s for the figure-8
+    in session 14), once in a campaign of hundreds."""
     from gcs.campaign import LocalPool
 
     pool = LocalPool(controller, mission, workers, out / "campaign-logs")
     try:
         for pairs in pool.workers:
             pairs[0].start()
+        pool.fly([(("warm", k), {}) for k in range(workers)], 300.0, lambda key, summary: None)
         rates = []
         for _ in range(batches):
             t0 = time.perf_counter()
