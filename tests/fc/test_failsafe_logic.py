@@ -13,7 +13,7 @@ import numpy as np
 import pytest
 from scipy.integrate import quad
 
-from fc.control import ControlModel, Reference
+from fc.control import ControlModel
 from fc.executor import hold_plan
 from fc.flight import Flight, Outcome
 from fc.param_store import ParamStore

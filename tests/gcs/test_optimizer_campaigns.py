@@ -62,7 +62,11 @@ class Dashboard:
 @pytest.fixture(scope="module")
 def watched(mission, tmp_path_factory):
     """The one-worker optuna-tpe campaign, recorded in sqlite and polled by the dashboard as it flies:
-    (its folder, the trial counts the dashboard showed while it ran, the dashboard's trials at the end)."""
+    (its folder, the trial counts the dashboard showed while it ran, the dashboard's trials at the end).
+    Once its first trial is in the trial log the campaign is held (SIGSTOP) until the dashboard has
+    shown it, at most 30 s: the dashboard re-reads a study's trials at most every 2 s (its own
+    cache), and on a fast machine the twelve missions are flown in about that (session 14: it
+    showed 0 throughout, then all 12)."""
     import optuna
 
     tmp = tmp_path_factory.mktemp("watched")
@@ -73,6 +77,15 @@ def watched(mission, tmp_path_factory):
         proc = tune(mission, tmp / "tpe", "--optimizer", "optuna-tpe", *BUDGET, "--workers", "1",
                     "--storage", f"sqlite:///{db}", wait=False)
         seen = []
+        wait_for_trials(tmp / "tpe", 1)
+        proc.send_signal(signal.SIGSTOP)
+        try:
+            end = time.monotonic() + 30
+            while time.monotonic() < end and not 0 < (seen or [0])[-1] < 12:
+                seen.append(len(dash.trials()))
+                time.sleep(0.2)
+        finally:
+            proc.send_signal(signal.SIGCONT)
         while proc.poll() is None:
             seen.append(len(dash.trials()))
             time.sleep(0.2)
