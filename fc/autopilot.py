@@ -252,10 +252,12 @@ class Autopilot:
 
     # -- simulator link --------------------------------------------------------------
     def _on_sim(self, data: bytes, addr) -> None:
-        end = self.sim_end
-        found, stamp = end.parse(data)   # the hot path: ODOMETRY + EXTENDED_SYS_STATE
+        end, now = self.sim_end, time.monotonic()
+        # the hot path: ODOMETRY + EXTENDED_SYS_STATE answered in one compiled call, or read
+        found, stamp, answered = self.vehicle.on_frame(data, end, now)
+        if answered:
+            return
         if found == 1:
-            now = time.monotonic()
             if not self.vehicle.on_state(stamp, end.state, now):
                 self.vehicle.on_sample(end.sample(stamp), now)
         if found != wire.NOT_FAST:

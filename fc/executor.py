@@ -60,6 +60,7 @@ class Leg:
     kind: str
     end: tuple = ZERO                      # position at the end (for the next leg)
     fill: Callable | None = None           # (τ, buf, at) → seq, fn's values written to buf[at:at + 15]
+    spline: tuple | None = None            # a path's (ramp, knots, coef, seqs as int64): fill's data, for fc.lockstep
 
     def seq_at(self, tau: float) -> int:
         return self.seq(tau) if callable(self.seq) else self.seq
@@ -218,15 +219,17 @@ def _path(points, seqs, speed, accel) -> Leg | None:
 
     def fill(tau, buf, at):
         return sq[min(_spline_fill(tau, ramp, knots, coef, buf, at), len(sq) - 1)]
-    return Leg(T, fn, seq, "path", tuple(P[-1].tolist()), fill)
+    return Leg(T, fn, seq, "path", tuple(P[-1].tolist()), fill, (ramp, knots, coef, np.array(sq, np.int64)))
 
 
-def warm_up() -> None:
-    """Compile (or load from numba's cache) the spline evaluation before the first flight."""
+def warm_up() -> Leg:
+    """Compile (or load from numba's cache) the spline evaluation before the first flight;
+    the small path leg it flew (fc.lockstep's warm-up flies it too)."""
     leg = _path([(0.0, 0.0, 0.0), (1.0, 0.0, 0.0), (1.0, 1.0, 0.0), (0.0, 1.0, 1.0)], [0, 1, 2, 3], 1.0, 1.0)
     leg.fn(0.5)
     leg.seq(0.5)
     leg.fill(0.5, np.zeros(15), 0)
+    return leg
 
 
 def _land(start, speed, accel, seq) -> Leg:
@@ -267,6 +270,14 @@ class Plan:
         if t >= self.duration_s and self.legs and math.isfinite(self.duration_s):
             i = len(self.legs) - 1
         return self.legs[i], min(t - self.starts[i], self.legs[i].duration_s)
+
+    def spline_window(self, t: float):
+        """(start, end, the leg's spline) of the path leg ``locate(t)`` finds, where every t'
+        in [start, end) finds it too at t' − start; None for any other leg."""
+        i = max(0, bisect.bisect_right(self.starts, t) - 1)
+        if t >= self.duration_s or not self.legs or self.legs[i].spline is None:
+            return None
+        return self.starts[i], self.starts[i] + self.legs[i].duration_s, self.legs[i].spline
 
     def reference(self, t: float) -> tuple[Reference, int, str]:
         """(reference, current mission item seq, leg kind) at time t."""

@@ -64,6 +64,7 @@ ENDINGS = {lockstep.CRASHED: Outcome.CRASHED, lockstep.COMPLETED: Outcome.COMPLE
            lockstep.DIVERGED_TILT: Outcome.DIVERGED_TILT, lockstep.DIVERGED_POSITION: Outcome.DIVERGED_POSITION,
            lockstep.DIVERGED_TIME: Outcome.DIVERGED_TIME}
 LOG_ROWS = 8192   # rows a flight's log starts with (a figure-8 takes 7,300); it doubles when full
+_UNKNOWN = object()   # Flight._window not yet looked up for the last step's plan time
 
 
 @dataclass(frozen=True)
@@ -100,13 +101,52 @@ class Flight:
         self.seq = -1
         self.kind = ""
         self._ref: Reference | None = None
+        self._tau = None            # the plan time of the last step_state
         self.set_plan(plan, t0_us)
 
     def set_plan(self, plan: Plan, now_us: int, in_mission: bool | None = None) -> None:
         """Fly ``plan`` from ``now_us`` on (a mode change); the log and indices continue."""
         self.plan, self.plan_t0_us = plan, now_us
+        self._window = _UNKNOWN
         if in_mission is not None:
             self.in_mission = in_mission
+
+    def answer_frame(self, rx, end, answered_us: int, landed_before: bool):
+        """``step_state`` and the answer's frame, from a datagram not yet read, in one compiled
+        call (fc.lockstep.answer_spline) while the last step's path leg goes on: (status,
+        time_usec, found or frame length). ANSWERED: the step is taken (the log row, the
+        reference, ``seq``, ``outcome``, ``controls``; the HIL_ACTUATOR_CONTROLS in end's
+        buffer, its length last, its sequence number not yet counted); PARSED: the state is
+        in ``end.state`` for step_state to answer, nothing else changed; NOT_FAST: no fast
+        state in it, get_state's found last. ``end``: the quadlib.wire.FcEnd it came on."""
+        w = self._window
+        if w is _UNKNOWN:
+            w = self._window = None if self._tau is None or not self._compiled else self.plan.spline_window(self._tau)
+        if w is None:
+            found, stamp = end.parse(rx)
+            return (lockstep.PARSED if found == 1 else lockstep.NOT_FAST), stamp, found
+        start, stop, (ramp, knots, coef, seqs) = w
+        self._grow()
+        lim, m = self.limits, end.mav
+        status, stamp, code, seq, n = lockstep.answer_spline(
+            rx, end.state, self._k, self._inp, self._out, self._log[self._n], self._air, self.t0_us, self.plan_t0_us,
+            start, stop, stop - start, ramp, knots, coef, seqs, answered_us, landed_before, lim.tilt_max_rad,
+            lim.pos_err_max_m, lim.time_max_s, end.tx, m.seq, m.srcSystem, m.srcComponent)
+        if status != lockstep.ANSWERED:
+            return status, stamp, (code if status == lockstep.NOT_FAST else 1)
+        self._tau = (stamp - self.plan_t0_us) * 1e-6
+        self.seq = int(seq)
+        self._ref = None
+        self._n += 1
+        self.controls = tuple(self._out[kernel.CMD:kernel.CMD + 4].tolist())
+        if code == lockstep.NEAR_POSITION_LIMIT:
+            x = self._out[kernel.X:kernel.X + 12].tolist()
+            code = lockstep.settle(code, x[8], x[10], x[6], tuple(self._inp[kernel.RPOS:kernel.RPOS + 3].tolist()),
+                                   (stamp - self.t0_us) * 1e-6, lim.pos_err_max_m, lim.time_max_s)
+        self.outcome = ENDINGS.get(code)
+        if self.outcome is not None:
+            self._stop_rotors()
+        return status, stamp, n
 
     @property
     def rows(self) -> np.ndarray:
@@ -162,7 +202,8 @@ class Flight:
         the same sample as a VehicleSample, is built from ``state`` if the readable path
         needs it (a non-finite input)."""
         t = (time_usec - self.t0_us) * 1e-6
-        tau = (time_usec - self.plan_t0_us) * 1e-6
+        tau = self._tau = (time_usec - self.plan_t0_us) * 1e-6
+        self._window = _UNKNOWN
         self._grow()
         inp = self._inp
         self.seq, self.kind = self.plan.fill(tau, inp, kernel.RPOS)

@@ -12,9 +12,9 @@ from __future__ import annotations
 import math
 
 from fc import compiled_step as kernel
-from fc import vehicle_state
+from fc import executor, vehicle_state
 from fc.control import backstepping, gains, mixer, outer, pid, smc, types
-from quadlib import frames, params
+from quadlib import fastlink, frames, params, simlink, wire
 from quadlib.jit import cache_follows, njit
 
 NONE, CRASHED, COMPLETED, LANDED_EARLY, CONTROLLER_FAULT, DIVERGED_TILT, DIVERGED_POSITION, DIVERGED_TIME = range(8)
@@ -82,6 +82,47 @@ def period_judged(k, inp, out, row, t, seq, state, air, crashed, landed, takeoff
                  tilt_max, pos_err_max, time_max)
 
 
+# answer_spline's status: the answer is in tx; the state was read but is Python's to answer;
+# no fast frame (pymavlink's)
+ANSWERED, PARSED, NOT_FAST = 0, 1, 2
+_CRASHED, _ON_GROUND = simlink.QUALITY_CRASHED, simlink.ON_GROUND
+
+
+@njit(cache=True)
+def answer_spline(rx, state, k, inp, out, row, air, t0_us, plan_t0_us, start, end, duration, ramp, knots, coef,
+                  seqs, answered_us, landed_before, tilt_max, pos_err_max, time_max, tx, mav_seq, sysid, compid):
+    """The FC's whole answer to a simulator datagram in one call, for the common step: a new
+    state (past ``answered_us``), not crashed, its landed state as before, in a compiled
+    flight on a path leg's spline whose plan time lies in [start, end). The state read into
+    ``state`` (quadlib.wire.get_state), the reference from the spline (fc.executor's
+    _spline_fill, as Plan.fill: the leg's time min(τ − start, duration), the mission item
+    from ``seqs``), ``period_judged``, and the HIL_ACTUATOR_CONTROLS of its commands into tx
+    with MAVLink sequence ``mav_seq`` (quadlib.wire.put_controls). Returns (status, time_usec,
+    outcome code, mission item, frame length): PARSED (the state is in ``state``, nothing
+    else touched) for any other datagram with a state, and for a period's fault after the
+    reference was written (code FAULTED), NOT_FAST without one (get_state's found, 0 or
+    wire.NOT_FAST, is then the code)."""
+    found, stamp = wire.get_state(rx, state)
+    if found != 1:
+        return NOT_FAST, stamp, found, -1, 0
+    landed = state[14] == _ON_GROUND
+    tau = (stamp - plan_t0_us) * 1e-6
+    if stamp <= answered_us or state[13] == _CRASHED or landed != landed_before or not (start <= tau < end):
+        return PARSED, stamp, NONE, -1, 0
+    leg_tau = tau - start
+    if duration < leg_tau:
+        leg_tau = duration
+    passed = executor._spline_fill(leg_tau, ramp, knots, coef, inp, kernel.RPOS)
+    seq = seqs[min(passed, len(seqs) - 1)]
+    t = (stamp - t0_us) * 1e-6
+    code = period_judged(k, inp, out, row, t, float(seq), state, air, False, landed, False, False,
+                         tilt_max, pos_err_max, time_max)
+    if code == FAULTED:
+        return PARSED, stamp, FAULTED, seq, 0
+    n = wire.put_controls(tx, stamp, out[kernel.CMD:kernel.CMD + 4], mav_seq, sysid, compid)
+    return ANSWERED, stamp, code, seq, n
+
+
 def settle(code: int, x: float, y: float, z: float, ref, t: float, pos_err_max: float, time_max: float) -> int:
     """``judge``'s code with NEAR_POSITION_LIMIT decided: the position error as math.dist
     gives it (what the readable judge always used), then the time."""
@@ -104,6 +145,16 @@ def warm_up() -> None:
         period_judged(k, inp, np.zeros(kernel.N_OUT), np.zeros(32), 0.0, 0.0, state, np.zeros(3), False, True,
                       False, False, 1.2, 5.0, 300.0)
     judge(np.zeros(3), False, True, False, False, True, 0.0, 0.0, 0.0, 0.0, 0.0, 0.0, 0.0, 0.0, 0.0, 1.2, 5.0, 300.0)
+    tx = np.zeros(512, np.uint8)   # a state as the simulator frames it, answered on a small path leg
+    vals = np.zeros(13)
+    vals[kernel.Q] = 1.0
+    rx = bytes(tx[:wire.put_state(tx, 4000, vals, 100, simlink.IN_AIR, 0, 1, 25)])
+    ramp, knots, coef, seqs = executor.warm_up().spline
+    k = np.ones(kernel.GAINS + 12)
+    k[kernel.LAW] = kernel.LAW_ID["smc"]
+    answer_spline(rx, np.zeros(15), k, np.zeros(kernel.N_IN), np.zeros(kernel.N_OUT), np.zeros(32), np.zeros(3),
+                  0, 0, 0.0, 1.0, 1.0, ramp, knots, coef, seqs, -1, False, 1.2, 5.0, 300.0, tx, 0, 1, 1)
 
 
-cache_follows(__name__, kernel, backstepping, mixer, outer, pid, smc, types, vehicle_state, frames, params, gains)   # as compiled_step
+cache_follows(__name__, kernel, backstepping, mixer, outer, pid, smc, types, vehicle_state, frames, params, gains,
+              executor, wire, simlink, fastlink)   # as compiled_step, and the spline and the frames

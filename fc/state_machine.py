@@ -22,6 +22,7 @@ from dataclasses import dataclass
 
 from pymavlink.dialects.v20 import common as mav
 
+from fc import lockstep
 from fc.control import ControlModel
 from fc.executor import Speeds, goto_plan, hold_plan, land_plan, mission_plan, rtl_plan, takeoff_plan, velocity_plan
 from fc.flight import Flight, Outcome
@@ -174,6 +175,24 @@ class VehicleStateMachine:
         self._answer(f, time_usec, f.step_state(time_usec, state, landed, False))
         return True
 
+    def on_frame(self, data: bytes, end, now: float) -> tuple:
+        """``on_state`` for a datagram not yet read, in one compiled call when it can
+        (Flight.answer_frame: a new state on a path leg, answered and sent); else the state
+        only read into ``end.state`` (quadlib.wire.FcEnd), for on_state or on_sample. Returns
+        (get_state's found, time_usec, whether it was answered here)."""
+        f = self.flight
+        if f is None or self.pending_reset is not None or self._sample is None:
+            found, stamp = end.parse(data)
+            return found, stamp, False
+        landed = self._sample.landed
+        status, stamp, got = f.answer_frame(data, end, self.answered_us, landed)
+        if status != lockstep.ANSWERED:
+            return got, stamp, False
+        self.last_sim_s = now
+        self._raw = (stamp, end.state.copy(), landed)
+        self._answer(f, stamp, f.controls, end.sent(got) if f.outcome is None else None)
+        return 1, stamp, True
+
     @property
     def sample(self) -> VehicleSample | None:
         """The last sample from the simulator."""
@@ -191,9 +210,10 @@ class VehicleStateMachine:
         f = self.flight
         self._answer(f, s.time_usec, f.step(s))
 
-    def _answer(self, f: Flight, time_usec: int, controls) -> None:
+    def _answer(self, f: Flight, time_usec: int, controls, answer: bytes | None = None) -> None:
+        """``answer``: the frame of ``controls`` already written (Flight.answer_frame's)."""
         self.answered_us = time_usec
-        self.answer = self._encode(time_usec, controls)
+        self.answer = self._encode(time_usec, controls) if answer is None else answer
         if self.sub_mode == SUB_TAKEOFF and not f.in_mission and f.kind == "hold" and f.outcome is None:
             self.sub_mode = SUB_LOITER         # at the takeoff's altitude: hold there, as PX4 does
             self._publish(HEARTBEAT)

@@ -218,7 +218,7 @@ class FcEnd:
 
     def __init__(self, mav):
         self.mav = mav
-        self.state, self._tx = np.zeros(15), np.zeros(128, np.uint8)
+        self.state, self.tx = np.zeros(15), np.zeros(128, np.uint8)   # tx: the answer frame's buffer
 
     def parse(self, data: bytes):
         """get_state into ``state`` (reused: valid until the next call): (found, time_usec)."""
@@ -237,9 +237,15 @@ class FcEnd:
 
     def controls(self, time_usec: int, controls) -> bytes:
         m = self.mav
-        n = put_controls(self._tx, time_usec, controls, m.seq, m.srcSystem, m.srcComponent)
+        n = put_controls(self.tx, time_usec, controls, m.seq, m.srcSystem, m.srcComponent)
+        return self.sent(n)
+
+    def sent(self, n: int) -> bytes:
+        """The frame of length ``n`` in ``tx`` (written with the sequence number now), as bytes,
+        its sequence number counted."""
+        m = self.mav
         m.seq = (m.seq + 1) % 256
-        return self._tx[:n].tobytes()
+        return self.tx[:n].tobytes()
 
 
 def warm_up() -> None:

@@ -569,3 +569,69 @@ def test_the_hot_path_turns_down_what_on_sample_must_see(case):
         flight = v.flight
         v.on_sample(end.sample(stamp), p.now + 0.5)
         assert v.flight is None and flight.outcome is Outcome.CRASHED
+
+
+@pytest.mark.parametrize("items", [HOP, "figure8"], ids=["hop", "figure-8"])
+def test_the_one_call_answer_sends_the_bits_the_readable_loop_sends(items):
+    """GIVEN a mission flown twice with the FC's frames (quadlib.wire.FcEnd) WHEN one flight
+    answers each state through on_sample and the other as fc.autopilot's loop does (on_frame:
+    the whole answer in one compiled call on a path leg, fc.lockstep.answer_spline; else
+    on_state, else on_sample) THEN both send the same datagrams byte for byte (commands and
+    MAVLink sequence numbers), log the harness's rows, the one call answers the path legs'
+    steps, and the sample and mission progress are what on_sample leaves."""
+    from gcs import missionfile
+    from harness.closed_loop import fly_mission
+    from quadlib import simlink, wire
+    from sitl import telemetry
+    from sitl.world import SimVehicle
+    from tests.paths import FIGURE8
+
+    if items == "figure8":
+        m = missionfile.load(FIGURE8)
+        items, home, start = m.items, m.home, (*m.start_m, 0.0)
+    else:
+        home, start = HOME, START_ENU
+
+    def fly(loop: bool):
+        p = Parts(items)
+        sim = SimVehicle(VEHICLE, start_position_m=start)
+        rng = telemetry.noise_generator(sim)
+        codec, end = simlink.new_mavlink(1, 1), wire.FcEnd(simlink.new_mavlink(1, mav.MAV_COMP_ID_AUTOPILOT1))
+        p.vehicle._encode = end.controls                 # the autopilot's: real frames, counted sequence numbers
+        fused = []
+
+        def feed(s):
+            p.now += 0.001
+            v = p.vehicle
+            if not loop:
+                return v.on_sample(s, p.now)
+            data = simlink.encode_sample(codec, s)
+            found, stamp, answered = v.on_frame(data, end, p.now)
+            assert found == 1 and stamp == s.time_usec
+            if answered:
+                fused.append(stamp)
+                assert v.last_sim_s == p.now and v.answered_us == stamp
+                if len(fused) % 97 == 0:
+                    assert v.sample == s
+            elif not v.on_state(stamp, end.state, p.now):
+                v.on_sample(end.sample(stamp), p.now)
+        feed(telemetry.sample(sim, 0, rng))
+        assert p.vehicle.set_mode(SUB_MISSION) and p.vehicle.arm(p.now) == ACCEPTED
+        while p.vehicle.flight is not None:
+            t_us = p.vehicle.answered_us
+            controls = p.vehicle.flight.controls
+            sim.advance(telemetry.rotor_command(sim, controls), PERIOD_US * 1e-6)
+            feed(telemetry.sample(sim, t_us + PERIOD_US, rng))
+        (flight, _), = p.ended
+        return p, flight, fused
+
+    plain, plain_flight, _ = fly(loop=False)
+    fast, fast_flight, fused = fly(loop=True)
+    assert fast_flight.outcome is plain_flight.outcome is Outcome.COMPLETED
+    assert fast.answers == plain.answers and all(isinstance(a, bytes) for a in fast.answers)
+    assert np.array_equal(np.array(fast_flight.rows), np.array(plain_flight.rows))
+    reference = fly_mission(VEHICLE, VEHICLE, Parts(items).store, items, home, start_position_m=start)
+    assert np.array_equal(np.array(fast_flight.rows), np.array(reference.rows))
+    assert fast.reached == plain.reached and fast.published == plain.published
+    steps = len(fast_flight.rows)   # the path legs' share of them: the hop's 1 m, the figure-8's two thirds
+    assert len(fused) > (0.2 if items is HOP else 0.6) * steps, (len(fused), steps)
