@@ -107,13 +107,15 @@ class Flight:
     def set_plan(self, plan: Plan, now_us: int, in_mission: bool | None = None) -> None:
         """Fly ``plan`` from ``now_us`` on (a mode change); the log and indices continue."""
         self.plan, self.plan_t0_us = plan, now_us
-        self._window = _UNKNOWN
+        self._window, self._tau = _UNKNOWN, None   # the next step's leg is looked up by step_state (its kind too)
         if in_mission is not None:
             self.in_mission = in_mission
 
     def answer_frame(self, rx, end, answered_us: int, landed_before: bool):
         """``step_state`` and the answer's frame, from a datagram not yet read, in one compiled
-        call (fc.lockstep.answer_spline) while the last step's path leg goes on: (status,
+        call (fc.lockstep.answer_spline) while the leg of the last step_state goes on, if it
+        is a spline (a path, a goto, an RTL's level leg; ``kind`` stays what step_state set,
+        and a new plan's first step is step_state's): (status,
         time_usec, found or frame length). ANSWERED: the step is taken (the log row, the
         reference, ``seq``, ``outcome``, ``controls``; the HIL_ACTUATOR_CONTROLS in end's
         buffer, its length last, its sequence number not yet counted); PARSED: the state is
@@ -130,8 +132,9 @@ class Flight:
         lim, m = self.limits, end.mav
         status, stamp, code, seq, n = lockstep.answer_spline(
             rx, end.state, self._k, self._inp, self._out, self._log[self._n], self._air, self.t0_us, self.plan_t0_us,
-            start, stop, stop - start, ramp, knots, coef, seqs, answered_us, landed_before, lim.tilt_max_rad,
-            lim.pos_err_max_m, lim.time_max_s, end.tx, m.seq, m.srcSystem, m.srcComponent)
+            start, stop, stop - start, ramp, knots, coef, seqs, answered_us, landed_before, self.kind == "takeoff",
+            self.kind == "land" and self.in_mission, lim.tilt_max_rad, lim.pos_err_max_m, lim.time_max_s, end.tx,
+            m.seq, m.srcSystem, m.srcComponent)
         if status != lockstep.ANSWERED:
             return status, stamp, (code if status == lockstep.NOT_FAST else 1)
         self._tau = (stamp - self.plan_t0_us) * 1e-6

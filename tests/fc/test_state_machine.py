@@ -571,14 +571,17 @@ def test_the_hot_path_turns_down_what_on_sample_must_see(case):
         assert v.flight is None and flight.outcome is Outcome.CRASHED
 
 
-@pytest.mark.parametrize("items", [HOP, "figure8"], ids=["hop", "figure-8"])
-def test_the_one_call_answer_sends_the_bits_the_readable_loop_sends(items):
+@pytest.mark.parametrize("items, events", [(HOP, False), ("figure8", False), (HOP, True)],
+                         ids=["hop", "figure-8", "hop, then goto, change of speed, RTL"])
+def test_the_one_call_answer_sends_the_bits_the_readable_loop_sends(items, events):
     """GIVEN a mission flown twice with the FC's frames (quadlib.wire.FcEnd) WHEN one flight
     answers each state through on_sample and the other as fc.autopilot's loop does (on_frame:
-    the whole answer in one compiled call on a path leg, fc.lockstep.answer_spline; else
-    on_state, else on_sample) THEN both send the same datagrams byte for byte (commands and
-    MAVLink sequence numbers), log the harness's rows, the one call answers the path legs'
-    steps, and the sample and mission progress are what on_sample leaves."""
+    the whole answer in one compiled call on a spline leg, fc.lockstep.answer_spline; else
+    on_state, else on_sample) — and, with ``events``, is sent elsewhere mid-flight (a goto, a
+    change of speed that replans the goto because it is one, RTL) THEN both send the same
+    datagrams byte for byte (commands and MAVLink sequence numbers), log the harness's rows
+    (without events), know the same leg kind at every step, the one call answers the spline
+    legs' steps, and the sample and mission progress are what on_sample leaves."""
     from gcs import missionfile
     from harness.closed_loop import fly_mission
     from quadlib import simlink, wire
@@ -598,7 +601,7 @@ def test_the_one_call_answer_sends_the_bits_the_readable_loop_sends(items):
         rng = telemetry.noise_generator(sim)
         codec, end = simlink.new_mavlink(1, 1), wire.FcEnd(simlink.new_mavlink(1, mav.MAV_COMP_ID_AUTOPILOT1))
         p.vehicle._encode = end.controls                 # the autopilot's: real frames, counted sequence numbers
-        fused = []
+        fused, kinds = [], []
 
         def feed(s):
             p.now += 0.001
@@ -620,18 +623,30 @@ def test_the_one_call_answer_sends_the_bits_the_readable_loop_sends(items):
         while p.vehicle.flight is not None:
             t_us = p.vehicle.answered_us
             controls = p.vehicle.flight.controls
+            kinds.append(p.vehicle.flight.kind)
+            if events and len(kinds) == 400:
+                assert p.vehicle.goto((6.0, 2.0, 1.5)) == ACCEPTED
+            if events and len(kinds) == 900:
+                assert p.vehicle.flight.kind == "goto" and p.vehicle.change_speed(1.0) == ACCEPTED
+            if events and len(kinds) == 1600:
+                assert p.vehicle.set_mode(SUB_RTL)
             sim.advance(telemetry.rotor_command(sim, controls), PERIOD_US * 1e-6)
             feed(telemetry.sample(sim, t_us + PERIOD_US, rng))
         (flight, _), = p.ended
-        return p, flight, fused
+        return p, flight, fused, kinds
 
-    plain, plain_flight, _ = fly(loop=False)
-    fast, fast_flight, fused = fly(loop=True)
-    assert fast_flight.outcome is plain_flight.outcome is Outcome.COMPLETED
+    plain, plain_flight, _, plain_kinds = fly(loop=False)
+    fast, fast_flight, fused, fast_kinds = fly(loop=True)
+    assert fast_flight.outcome is plain_flight.outcome
     assert fast.answers == plain.answers and all(isinstance(a, bytes) for a in fast.answers)
     assert np.array_equal(np.array(fast_flight.rows), np.array(plain_flight.rows))
-    reference = fly_mission(VEHICLE, VEHICLE, Parts(items).store, items, home, start_position_m=start)
-    assert np.array_equal(np.array(fast_flight.rows), np.array(reference.rows))
+    assert fast_kinds == plain_kinds
+    if events:
+        assert {"goto", "rtl", "land"} <= set(fast_kinds)
+    else:
+        assert fast_flight.outcome is Outcome.COMPLETED
+        reference = fly_mission(VEHICLE, VEHICLE, Parts(items).store, items, home, start_position_m=start)
+        assert np.array_equal(np.array(fast_flight.rows), np.array(reference.rows))
     assert fast.reached == plain.reached and fast.published == plain.published
     steps = len(fast_flight.rows)   # the path legs' share of them: the hop's 1 m, the figure-8's two thirds
     assert len(fused) > (0.2 if items is HOP else 0.6) * steps, (len(fused), steps)
