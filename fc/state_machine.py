@@ -178,7 +178,9 @@ class VehicleStateMachine:
     def on_frame(self, data: bytes, end, now: float) -> tuple:
         """``on_state`` for a datagram not yet read, in one compiled call when it can
         (Flight.answer_frame: a new state on a path leg, answered and sent); else the state
-        only read into ``end.state`` (quadlib.wire.FcEnd), for on_state or on_sample. Returns
+        only read into ``end.state`` (quadlib.wire.FcEnd), for on_state or on_sample. ``end``
+        must be the FcEnd whose ``controls`` is this machine's encode_controls (fc.autopilot's
+        sim_end): the answer is framed in its buffer and counted on its sequence. Returns
         (get_state's found, time_usec, whether it was answered here)."""
         f = self.flight
         if f is None or self.pending_reset is not None or self._sample is None:

@@ -64,9 +64,10 @@ def watched(mission, tmp_path_factory):
     """The one-worker optuna-tpe campaign, recorded in sqlite and polled by the dashboard as it flies:
     (its folder, the trial counts the dashboard showed while it ran, the dashboard's trials at the end).
     Once its first trial is in the trial log the campaign is held (SIGSTOP) until the dashboard has
-    shown it, at most 30 s: the dashboard re-reads a study's trials at most every 2 s (its own
+    shown it, at most 30 s, and its trials at the end are read until the dashboard shows all
+    twelve, at most 15 s: the dashboard re-reads a study's trials at most every 2 s (its own
     cache), and on a fast machine the twelve missions are flown in about that (session 14: it
-    showed 0 throughout, then all 12)."""
+    showed 0 throughout; once, 9 of 12 just after the end)."""
     import optuna
 
     tmp = tmp_path_factory.mktemp("watched")
@@ -91,7 +92,11 @@ def watched(mission, tmp_path_factory):
             time.sleep(0.2)
         _, stderr = proc.communicate()
         assert proc.returncode == 0, stderr
+        end = time.monotonic() + 15       # the dashboard's cache of the trials (2 s) catches up
         final = dash.trials()
+        while time.monotonic() < end and not (len(final) == 12 and all(t["state"] == "Complete" for t in final)):
+            time.sleep(0.5)
+            final = dash.trials()
     finally:
         dash.close()
     return tmp / "tpe", seen, final
