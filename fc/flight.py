@@ -140,13 +140,7 @@ class Flight:
         self._tau = (stamp - self.plan_t0_us) * 1e-6
         self.seq = int(seq)
         self._ref = None
-        self._n += 1
-        self.controls = tuple(self._out[kernel.CMD:kernel.CMD + 4].tolist())
-        if code == lockstep.NEAR_POSITION_LIMIT:
-            x = self._out[kernel.X:kernel.X + 12].tolist()
-            code = lockstep.settle(code, x[8], x[10], x[6], tuple(self._inp[kernel.RPOS:kernel.RPOS + 3].tolist()),
-                                   (stamp - self.t0_us) * 1e-6, lim.pos_err_max_m, lim.time_max_s)
-        self.outcome = ENDINGS.get(code)
+        self._taken(code, (stamp - self.t0_us) * 1e-6)
         if self.outcome is not None:
             self._stop_rotors()
         return status, stamp, n
@@ -217,13 +211,7 @@ class Flight:
                                       self.kind == "land" and self.in_mission, lim.tilt_max_rad, lim.pos_err_max_m,
                                       lim.time_max_s)
         if code != lockstep.FAULTED:
-            self._n += 1
-            self.controls = tuple(self._out[kernel.CMD:kernel.CMD + 4].tolist())
-            if code == lockstep.NEAR_POSITION_LIMIT:
-                x = self._out[kernel.X:kernel.X + 12].tolist()
-                code = lockstep.settle(code, x[8], x[10], x[6], tuple(inp[kernel.RPOS:kernel.RPOS + 3].tolist()), t,
-                                       lim.pos_err_max_m, lim.time_max_s)
-            self.outcome = ENDINGS.get(code)
+            self._taken(code, t)
         else:   # a non-finite input: the readable path reports the fault
             if s is None:
                 s = simlink.sample_from_state(time_usec, state[:kernel.LAST].tolist(), landed, crashed)
@@ -232,6 +220,17 @@ class Flight:
         if self.outcome is not None:
             self._stop_rotors()
         return self.controls
+
+    def _taken(self, code: int, t: float) -> None:
+        """After a compiled period that ran (code: the judge's): its row counted, its commands,
+        how the flight ends (NEAR_POSITION_LIMIT settled as the readable judge would)."""
+        self._n += 1
+        self.controls = tuple(self._out[kernel.CMD:kernel.CMD + 4].tolist())
+        if code == lockstep.NEAR_POSITION_LIMIT:
+            lim, x = self.limits, self._out[kernel.X:kernel.X + 12].tolist()
+            code = lockstep.settle(code, x[8], x[10], x[6], tuple(self._inp[kernel.RPOS:kernel.RPOS + 3].tolist()), t,
+                                   lim.pos_err_max_m, lim.time_max_s)
+        self.outcome = ENDINGS.get(code)
 
     def _grow(self) -> None:
         if self._n == len(self._log):
