@@ -9,11 +9,13 @@ from __future__ import annotations
 import hashlib
 import subprocess
 import sys
+import time
 
 import numpy as np
 import pytest
 from pymavlink.dialects.v20 import common as mav
 
+from fc.authority import TEXT_EVERY_S
 from fc.param_store import ParamStore
 from harness.closed_loop import fly_mission
 from quadlib import flightlog
@@ -94,6 +96,9 @@ def test_the_signed_ground_station_flies_the_bits_of_a_clean_flight(signed):
                          ids=["unsigned", "wrong-key"])
 def test_without_the_key_every_write_is_refused_and_telemetry_still_flows(signed, key, why):
     link, fc, instance = signed
+    # the FC tells refusals in one STATUSTEXT a second in all: the case before this one (same FC)
+    # may have been told less than a second ago (on a fast machine it was, and this one saw none)
+    time.sleep(TEXT_EVERY_S + 0.1)
     g = RawGCS(instance, system_id=200, signing_key=key, second=True)
     try:
         assert g.expect("ATTITUDE", None, 3.0, "telemetry").get_type() == "ATTITUDE"
