@@ -265,19 +265,25 @@ class Plan:
             t += leg.duration_s
         self.duration_s = t
 
+    def _index(self, t: float) -> int:
+        """The leg flown at t, before the plan's end."""
+        return max(0, bisect.bisect_right(self.starts, t) - 1)
+
     def locate(self, t: float):
-        i = max(0, bisect.bisect_right(self.starts, t) - 1)
+        i = self._index(t)
         if t >= self.duration_s and self.legs and math.isfinite(self.duration_s):
             i = len(self.legs) - 1
         return self.legs[i], min(t - self.starts[i], self.legs[i].duration_s)
 
     def spline_window(self, t: float):
-        """(start, end, the leg's spline) of the path leg ``locate(t)`` finds, where every t'
-        in [start, end) finds it too at t' − start; None for any other leg."""
-        i = max(0, bisect.bisect_right(self.starts, t) - 1)
-        if t >= self.duration_s or not self.legs or self.legs[i].spline is None:
+        """(start, duration, the leg's spline) of the spline leg ``locate(t)`` finds: every t'
+        in [start, start + duration) finds it too, at min(t' − start, duration); None for any
+        other leg."""
+        if t >= self.duration_s or not self.legs:
             return None
-        return self.starts[i], self.starts[i] + self.legs[i].duration_s, self.legs[i].spline
+        i = self._index(t)
+        leg = self.legs[i]
+        return None if leg.spline is None else (self.starts[i], leg.duration_s, leg.spline)
 
     def reference(self, t: float) -> tuple[Reference, int, str]:
         """(reference, current mission item seq, leg kind) at time t."""

@@ -127,12 +127,12 @@ class Flight:
         if w is None:
             found, stamp = end.parse(rx)
             return (lockstep.PARSED if found == 1 else lockstep.NOT_FAST), stamp, found
-        start, stop, (ramp, knots, coef, seqs) = w
+        start, duration, (ramp, knots, coef, seqs) = w
         self._grow()
         lim, m = self.limits, end.mav
         status, stamp, code, seq, n = lockstep.answer_spline(
             rx, end.state, self._k, self._inp, self._out, self._log[self._n], self._air, self.t0_us, self.plan_t0_us,
-            start, stop, stop - start, ramp, knots, coef, seqs, answered_us, landed_before, self.kind == "takeoff",
+            start, duration, ramp, knots, coef, seqs, answered_us, landed_before, self.kind == "takeoff",
             self.kind == "land" and self.in_mission, lim.tilt_max_rad, lim.pos_err_max_m, lim.time_max_s, end.tx,
             m.seq, m.srcSystem, m.srcComponent)
         if status != lockstep.ANSWERED:

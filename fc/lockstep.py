@@ -89,12 +89,12 @@ _CRASHED, _ON_GROUND = simlink.QUALITY_CRASHED, simlink.ON_GROUND
 
 
 @njit(cache=True)
-def answer_spline(rx, state, k, inp, out, row, air, t0_us, plan_t0_us, start, end, duration, ramp, knots, coef,
+def answer_spline(rx, state, k, inp, out, row, air, t0_us, plan_t0_us, start, duration, ramp, knots, coef,
                   seqs, answered_us, landed_before, takeoff_leg, landing_in_mission, tilt_max, pos_err_max, time_max,
                   tx, mav_seq, sysid, compid):
     """The FC's whole answer to a simulator datagram in one call, for the common step: a new
     state (past ``answered_us``), not crashed, its landed state as before, in a compiled
-    flight on a spline leg whose plan time lies in [start, end). The state read into
+    flight on a spline leg whose plan time lies in [start, start + duration). The state read into
     ``state`` (quadlib.wire.get_state), the reference from the spline (fc.executor's
     _spline_fill, as Plan.fill: the leg's time min(τ − start, duration), the mission item
     from ``seqs``), ``period_judged``, and the HIL_ACTUATOR_CONTROLS of its commands into tx
@@ -108,7 +108,7 @@ def answer_spline(rx, state, k, inp, out, row, air, t0_us, plan_t0_us, start, en
         return NOT_FAST, stamp, found, -1, 0
     landed = state[14] == _ON_GROUND
     tau = (stamp - plan_t0_us) * 1e-6
-    if stamp <= answered_us or state[13] == _CRASHED or landed != landed_before or not (start <= tau < end):
+    if stamp <= answered_us or state[13] == _CRASHED or landed != landed_before or not (start <= tau < start + duration):
         return PARSED, stamp, NONE, -1, 0
     leg_tau = tau - start
     if duration < leg_tau:
@@ -154,7 +154,7 @@ def warm_up() -> None:
     k = np.ones(kernel.GAINS + 12)
     k[kernel.LAW] = kernel.LAW_ID["smc"]
     answer_spline(rx, np.zeros(15), k, np.zeros(kernel.N_IN), np.zeros(kernel.N_OUT), np.zeros(32), np.zeros(3),
-                  0, 0, 0.0, 1.0, 1.0, ramp, knots, coef, seqs, -1, False, False, False, 1.2, 5.0, 300.0, tx, 0, 1, 1)
+                  0, 0, 0.0, 1.0, ramp, knots, coef, seqs, -1, False, False, False, 1.2, 5.0, 300.0, tx, 0, 1, 1)
 
 
 cache_follows(__name__, kernel, backstepping, mixer, outer, pid, smc, types, vehicle_state, frames, params, gains,
