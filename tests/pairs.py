@@ -2,12 +2,14 @@
 from __future__ import annotations
 
 import contextlib
+import fcntl
 import os
 import subprocess
 import threading
+import time
 
 from gcs.link import Link
-from gcs.processes import claim_instance
+from gcs.processes import CLAIMS_DIR, claim_instance
 from quadlib import forkserver
 from tests.missions import figure8_items, hop_items  # noqa: F401  (re-exported: tests import them from here)
 
@@ -42,6 +44,29 @@ def claimed():
     """A free instance, held for the test as ``gcs`` holds one (quadlib ports, lock file)."""
     instance, fd = claim_instance(FIRST_TEST_INSTANCE)
     try:
+        yield instance
+    finally:
+        os.close(fd)
+
+
+@contextlib.contextmanager
+def held(instance: int, timeout_s: float = 120.0):
+    """Instance ``instance`` held by this test as gcs holds one (its lock file), waited for up to
+    ``timeout_s``: after a gcs command that claimed it exits, a test on the other xdist worker
+    (or a campaign) may claim it the moment it is let go and bind its ports. Held, nobody else
+    binds them, so a port found busy is one the command left behind."""
+    CLAIMS_DIR.mkdir(exist_ok=True)
+    fd = os.open(CLAIMS_DIR / f"{instance}.lock", os.O_CREAT | os.O_RDWR, 0o666)
+    try:
+        deadline = time.monotonic() + timeout_s
+        while True:
+            try:
+                fcntl.flock(fd, fcntl.LOCK_EX | fcntl.LOCK_NB)
+                break
+            except OSError:
+                if time.monotonic() > deadline:
+                    raise TimeoutError(f"instance {instance} stayed claimed by another process for {timeout_s:g} s")
+                time.sleep(0.05)
         yield instance
     finally:
         os.close(fd)

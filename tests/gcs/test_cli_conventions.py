@@ -19,6 +19,7 @@ import tomllib
 import pytest
 
 from gcs.processes import ports
+from tests.pairs import held
 from tests.paths import ROOT
 
 PID_BEST = ROOT / "results" / "campaigns" / "pid-seed0" / "best.yaml"
@@ -163,7 +164,9 @@ def test_ctrl_c_during_a_flight_is_status_130_and_stops_the_pair(tmp_path, insta
     assert proc.returncode == 130 and err == "gcs: interrupted\n" and out == ""
     assert not (tmp_path / "run" / "summary.json").exists()
     from gcs.processes import _free
-    assert all(_free(p) for p in ports(int(used.group(1))))
+    with held(int(used.group(1))) as flown:      # gcs let it go: another test may claim it at once
+        busy = [p for p in ports(flown) if not _free(p)]
+    assert busy == [], f"instance {flown}'s udp ports {busy} are still bound after gcs exited"
 
 
 def test_launch_on_a_busy_instance_prints_no_banner_and_exits_1_with_the_fcs_reason(tmp_path, instance):
