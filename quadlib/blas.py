@@ -22,7 +22,16 @@ and FMA: ``OPENBLAS_CORETYPE``) and, on an AVX-512 CPU, for numpy's AVX2 loops
 set (non-empty) stands. Nothing is asked when numpy was imported first (too late: a script that
 imports numpy before quadtune gets the CPU's own choice), and on a CPU without AVX2 or another
 architecture, where the last bits may differ from the committed ones. ``cores()`` reads the
-kernels each loaded OpenBLAS actually took."""
+kernels each loaded OpenBLAS actually took.
+
+It also asks OpenBLAS for one thread (``OPENBLAS_NUM_THREADS=1``), on any CPU. Our matrices
+are 2 × 2 to 12 × 12, and a threaded OpenBLAS wakes its helper threads for some of them
+(``np.linalg.solve`` of the command filter, at every flight's reset) and they then spin for
+about 0.1 s before they sleep: an FC's helper took 2.7 s of CPU in 25 figure-8 flights on one
+pair (15.9 s, session 15), on the CPU the other pair of a two-worker campaign flies on, since
+only the main thread is pinned. How many threads split a product can also change its last
+bits, and that number would be the machine's core count. ``threads()`` reads each loaded
+OpenBLAS's own count."""
 from __future__ import annotations
 
 import os
@@ -30,7 +39,9 @@ import sys
 
 CORETYPE = "Haswell"
 NEEDS = frozenset({"avx2", "fma"})   # what the Haswell kernels execute
+THREADS = "1"
 _CORENAME = ("openblas_get_corename", "scipy_openblas_get_corename", "scipy_openblas_get_corename64_")
+_THREADS = ("openblas_get_num_threads", "scipy_openblas_get_num_threads", "scipy_openblas_get_num_threads64_")
 
 
 def cpu_flags(path: str = "/proc/cpuinfo") -> frozenset:
@@ -62,13 +73,16 @@ def numpy_avx512() -> str:
 
 def pin(environ=None, flags=None, numpy_loaded=None) -> dict:
     """Before numpy loads: OpenBLAS's Haswell kernels and numpy's AVX2 loops, where the CPU
-    allows; {variable: value} of the two as they now stand (unset: the CPU's own choice).
-    ``environ``, ``flags`` (the CPU's) and ``numpy_loaded``: this process's, unless given."""
+    allows, and one OpenBLAS thread; {variable: value} of the three as they now stand (unset:
+    the CPU's or the library's own choice). ``environ``, ``flags`` (the CPU's) and
+    ``numpy_loaded``: this process's, unless given."""
     environ = os.environ if environ is None else environ
     if numpy_loaded is None:
         numpy_loaded = "numpy" in sys.modules
-    names = ("OPENBLAS_CORETYPE", "NPY_DISABLE_CPU_FEATURES")
+    names = ("OPENBLAS_CORETYPE", "NPY_DISABLE_CPU_FEATURES", "OPENBLAS_NUM_THREADS")
     if not numpy_loaded:
+        if not environ.get(names[2]):
+            environ[names[2]] = THREADS
         flags = cpu_flags() if flags is None else flags
         if NEEDS <= flags and not environ.get(names[0]):
             environ[names[0]] = CORETYPE
@@ -81,6 +95,17 @@ def pin(environ=None, flags=None, numpy_loaded=None) -> dict:
 
 def cores() -> dict[str, str]:
     """{library file: the kernels it runs} for each OpenBLAS loaded in this process (Linux)."""
+    return {name: value.decode().strip() for name, value in _ask_each(_CORENAME, "c_char_p").items()}
+
+
+def threads() -> dict[str, int]:
+    """{library file: its thread count} for each OpenBLAS loaded in this process (Linux)."""
+    return _ask_each(_THREADS, "c_int")
+
+
+def _ask_each(functions: tuple, restype: str) -> dict:
+    """{library file: what the first of ``functions`` it exports returns} for each OpenBLAS
+    mapped into this process."""
     import ctypes
     try:
         with open("/proc/self/maps") as f:
@@ -95,10 +120,10 @@ def cores() -> dict[str, str]:
             lib = ctypes.CDLL(p)
         except OSError:
             continue
-        for name in _CORENAME:
+        for name in functions:
             fn = getattr(lib, name, None)
             if fn is not None:
-                fn.restype = ctypes.c_char_p
-                found[os.path.basename(p)] = fn().decode().strip()
+                fn.restype = getattr(ctypes, restype)
+                found[os.path.basename(p)] = fn()
                 break
     return found
