@@ -13,14 +13,15 @@ import math
 
 import numpy as np
 
-from quadlib import wire
+from quadlib import udp, wire
 from quadlib.jit import cache_follows, njit
 from sitl import dynamics
 from sitl.dynamics import N_CONSTANTS, N_STATE, Slot, body_constants, rotation, to_world
 from sitl.dynamics import rk4_step_in_place as rk4_step
 
 __all__ = ["N_CONSTANTS", "body_constants", "rk4_step", "rk4_steps", "state_sample", "lockstep_step",
-           "STEPPED", "NOT_FAST", "DUPLICATE", "SLOW", "warm_up"]
+           "STEPPED", "NOT_FAST", "DUPLICATE", "SLOW", "lockstep_serve", "LEFT", "RECV_FAILED", "SEND_FAILED",
+           "DUE", "warm_up"]
 
 
 @njit(cache=True)
@@ -92,7 +93,46 @@ def lockstep_step(rx, t_us, period_us, x, consts, wind, h, n, tx, seq, sysid, co
     return STEPPED, wire.put_state(tx, t_us + period_us, vals, _QUALITY_OK, _IN_AIR, seq, sysid, compid)
 
 
-cache_follows(__name__, dynamics, wire)   # these kernels inline the model and the MAVLink frames' code
+# lockstep_serve's answers
+LEFT, RECV_FAILED, SEND_FAILED, DUE = range(4)
+
+
+@njit(cache=True)
+def lockstep_serve(fd, rx, src, srclen, driver, t_us, period_us, x, consts, wind, h, n, tx, seq, sysid, compid,
+                   ts, until_s):
+    """LockstepServer's loop while the vehicle flies in still air, compiled: receive on
+    socket ``fd`` (blocking, with the resend timeout), and answer each datagram from
+    ``driver`` (a quadlib.udp address) that lockstep_step steps with the next state, sent to
+    it — what handle_datagram does for it, period after period, without the interpreter.
+    Returns (why, value, steps, t_us, seq, size, last_s) once: LEFT, a datagram of ``value``
+    bytes in ``rx`` (its sender in ``src``) that is not such a step, for the Python path;
+    RECV_FAILED or SEND_FAILED with the errno as value (a timeout is EAGAIN); DUE, the
+    monotonic clock past ``until_s`` after a step. ``steps`` periods were served, the last
+    state (``size`` bytes of ``tx``) sent at ``last_s`` on the monotonic clock."""
+    steps, size, last = 0, 0, 0.0
+    while True:
+        got = udp.recv(fd, rx, src, srclen)
+        if got < 0:
+            return RECV_FAILED, -got, steps, t_us, seq, size, last
+        for j in range(udp.SOCKADDR_BYTES):
+            if src[j] != driver[j]:
+                return LEFT, got, steps, t_us, seq, size, last
+        code, length = lockstep_step(rx[:got], t_us, period_us, x, consts, wind, h, n, tx, seq, sysid, compid)
+        if code != STEPPED:
+            return LEFT, got, steps, t_us, seq, size, last
+        t_us += period_us
+        seq = (seq + 2) % 256       # the two frames it wrote
+        steps += 1
+        size = length
+        last = udp.monotonic(ts)
+        sent = udp.send(fd, tx, length, driver)
+        if sent < 0:
+            return SEND_FAILED, -sent, steps, t_us, seq, size, last
+        if last >= until_s:
+            return DUE, 0, steps, t_us, seq, size, last
+
+
+cache_follows(__name__, dynamics, wire, udp)   # these kernels inline the model, the MAVLink frames' code, the calls
 
 
 def warm_up() -> None:
@@ -108,3 +148,12 @@ def warm_up() -> None:
     x[2] = 1.0
     consts[Slot.omega_max] = 1.0
     lockstep_step(bytes(12), 0, 4000, x, consts, np.zeros(3), 0.001, 1, np.zeros(512, np.uint8), 0, 1, 25)
+    if udp.AVAILABLE:   # one datagram from nobody it serves: the loop hands it back at once
+        import socket
+        with socket.socket(socket.AF_INET, socket.SOCK_DGRAM) as s:
+            s.bind(("127.0.0.1", 0))
+            s.setblocking(False)
+            s.sendto(bytes(12), s.getsockname())
+            lockstep_serve(s.fileno(), np.zeros(64, np.uint8), np.zeros(16, np.uint8), np.zeros(1, np.uint32),
+                           np.zeros(16, np.uint8), 0, 4000, x, consts, np.zeros(3), 0.001, 1, np.zeros(512, np.uint8),
+                           0, 1, 25, np.zeros(2, np.int64), 0.0)

@@ -8,7 +8,9 @@ Pacing (``speedup``) only delays sends; it never changes what is computed.
 """
 from __future__ import annotations
 
+import errno
 import math
+import os
 import random
 import select
 import socket
@@ -19,7 +21,7 @@ from dataclasses import dataclass
 
 import numpy as np
 
-from quadlib import fastlink, simlink
+from quadlib import fastlink, simlink, udp
 from quadlib.jit import COMPILED
 from quadlib.spin import SPIN_S, block_in_recv, recv_blocking, recv_spinning
 from sitl import kernel, telemetry
@@ -27,6 +29,7 @@ from sitl.world import Contact, SimVehicle
 
 HEARTBEAT_PERIOD_S = 1.0
 DRIVER_HOLD_S = 0.5   # after its last controls, the peer that flies the vehicle keeps it this long
+SERVE_S = 0.05        # the compiled loop comes back to the interpreter at least this often (signals)
 
 
 @dataclass
@@ -57,6 +60,12 @@ class LockstepServer:
         self._compiled = COMPILED and not options.loss and not telemetry.noisy(vehicle)
         self._steps = vehicle.steps(self.period_us * 1e-6)
         self._tx = np.zeros(512, np.uint8)
+        # blocking and unpaced, the loop itself is compiled while the vehicle flies in still
+        # air (sitl.kernel.lockstep_serve): its buffers, and the driver's address as it takes it
+        self._serving = self._compiled and udp.AVAILABLE and options.speedup <= 0
+        self._rx, self._src, self._srclen = np.zeros(65536, np.uint8), np.zeros(16, np.uint8), np.zeros(1, np.uint32)
+        self._clock = np.zeros(2, np.int64)
+        self._driver_key, self._driver_addr = None, None
         self._reset_time()
 
     def _reset_time(self) -> None:
@@ -206,6 +215,33 @@ class LockstepServer:
         self._send_state(self._tx[:size].tobytes())
         return True
 
+    def _serve(self, until_s: float):
+        """Serve the driver's steps in the compiled loop (sitl.kernel.lockstep_serve) until
+        a datagram it leaves to handle_datagram — returned as (data, addr) —, a timeout or
+        a socket error (handled here as run handles them: None), or ``until_s``."""
+        if self._driver_key != self.driver:
+            self._driver_key, self._driver_addr = self.driver, udp.sockaddr(*self.driver)
+        v, (n, h) = self.vehicle, self._steps
+        k, wind = v.kernel_constants
+        why, value, steps, t_us, seq, size, last = kernel.lockstep_serve(
+            self.sock.fileno(), self._rx, self._src, self._srclen, self._driver_addr, self.t_us, self.period_us,
+            v.x, k, wind, h, n, self._tx, self.mav.seq, self.mav.srcSystem, self.mav.srcComponent, self._clock, until_s)
+        if steps:   # what _step_compiled, _next_period and _send_state did for each
+            self.t_us, self.mav.seq = t_us, seq
+            self.counts["steps"] += steps
+            self._last_state = self._tx[:size].tobytes()
+            self.peer, self._driven_at = self.driver, last
+        if why == kernel.LEFT:
+            return self._rx[:value].tobytes(), udp.address(self._src)
+        if why == kernel.SEND_FAILED:
+            self.warn("send", f"cannot send to {self.peer}: {os.strerror(value)}")
+        elif why == kernel.RECV_FAILED and value in (errno.EAGAIN, errno.EWOULDBLOCK):   # the resend timeout
+            self.counts["resent"] += 1
+            self._send_state()
+        elif why == kernel.RECV_FAILED and value != errno.EINTR:   # a signal: back to run, which sees it
+            self.counts["socket_error"] += 1
+        return None
+
     def _on_controls(self, time_usec: int, controls) -> None:
         if time_usec < self.t_us:
             self.counts["duplicate"] += 1
@@ -256,6 +292,12 @@ class LockstepServer:
             if now >= next_hb:
                 self._heartbeat()
                 next_hb = now + HEARTBEAT_PERIOD_S
+            if blocking and self._serving and self.driver is not None and self.vehicle.in_still_air_flight:
+                until = min(next_hb, now + SERVE_S, math.inf if max_wall_s is None else start + max_wall_s)
+                got = self._serve(until)
+                if got is not None:
+                    self.handle_datagram(*got)
+                continue
             if blocking:
                 try:
                     got = recv_blocking(self.sock)
