@@ -97,7 +97,7 @@ def lockstep_step(rx, t_us, period_us, x, consts, wind, h, n, tx, seq, sysid, co
 LEFT, RECV_FAILED, SEND_FAILED, DUE = range(4)
 
 
-@njit(cache=True)
+@njit(cache=True, nogil=True)   # it waits in recvfrom: the process's other threads run meanwhile
 def lockstep_serve(fd, rx, src, srclen, driver, t_us, period_us, x, consts, wind, h, n, tx, seq, sysid, compid,
                    ts, until_s):
     """LockstepServer's loop while the vehicle flies in still air, compiled: receive on
