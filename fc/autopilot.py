@@ -16,6 +16,8 @@ printed at exit (``counts``), as the simulator does.
 from __future__ import annotations
 
 import dataclasses
+import errno
+import os
 import select
 import socket
 import sys
@@ -24,6 +26,7 @@ from collections import Counter
 from dataclasses import dataclass, field
 from pathlib import Path
 
+import numpy as np
 from pymavlink.dialects.v20 import common as mav
 
 from fc import compiled_step as kernel
@@ -37,7 +40,7 @@ from fc.mission_server import MissionServer
 from fc.param_store import ParamServer, ParamStore
 from fc.state_machine import VehicleStateMachine
 from fc.telemetry import Telemetry, TextChunks
-from quadlib import flightlog, simlink, wire
+from quadlib import flightlog, simlink, udp, wire
 from quadlib import mission as M
 from quadlib.spin import SPIN_S, block_in_recv, recv_blocking, recv_spinning
 from quadlib.vehicle import VehicleParams
@@ -70,6 +73,7 @@ def warm_up() -> None:
     lockstep.warm_up()
     executor.warm_up()
     wire.warm_up()
+    udp.warm_up()
 
 
 def parse_endpoint(url: str) -> tuple[str, int]:
@@ -98,6 +102,10 @@ class Autopilot:
         self.mav.robust_parsing = True
         self.sim_mav = simlink.new_mavlink(opt.system_id, simlink.FC_COMPONENT_ID)
         self.sim_end = wire.FcEnd(self.sim_mav)   # the hot path's frames, compiled
+        # the compiled loop's buffers (fc.lockstep.serve_spline): datagram, sender, its
+        # length, the clock, the last state answered
+        self._serve_buffers = (np.zeros(65536, np.uint8), np.zeros(udp.SOCKADDR_BYTES, np.uint8),
+                               np.zeros(1, np.uint32), np.zeros(2, np.int64), np.zeros(15))
         self._open_sockets()
         self.text_chunks = TextChunks()
         self.missions = MissionServer(self.mav, self.send_gcs, opt.home, self.text)
@@ -118,6 +126,7 @@ class Autopilot:
     # -- sockets -------------------------------------------------------------------
     def _open_sockets(self) -> None:
         self.sim_addr = ("127.0.0.1", simlink.sim_port(self.opt.instance))
+        self._sim_sockaddr = udp.sockaddr(*self.sim_addr)
         self.sim_sock = socket.socket(socket.AF_INET, socket.SOCK_DGRAM)
         self.sim_sock.bind(("127.0.0.1", 0))
         self.sim_sock.setblocking(False)
@@ -202,6 +211,7 @@ class Autopilot:
         blocking = self.opt.spin_s <= 0.0   # pinned beside the simulator: wait in recvfrom (quadlib.spin)
         if blocking:
             block_in_recv(sim_sock, CHORES_S)
+        serving = blocking and udp.AVAILABLE   # then path legs are flown in the compiled loop (_serve)
         next_sim_hb = next_chores = 0.0
         while self.running:
             now = time.monotonic()
@@ -217,20 +227,45 @@ class Autopilot:
                 self._drain(self.gcs_sock, self._on_gcs, "gcs")
                 next_chores = now + CHORES_S
             if vehicle.flight is not None:  # lockstep: the next state is due within microseconds
-                try:
-                    got = recv_blocking(sim_sock) if blocking else recv_spinning(sim_sock, self.opt.spin_s)
-                except OSError as exc:
-                    self._recv_error("sim", exc)
-                    got = None
-                if got is not None:
-                    self._on_sim(*got)
+                served = self._serve(next_chores) if serving else None
+                if served:
                     continue
+                if served is None:
+                    try:
+                        got = recv_blocking(sim_sock) if blocking else recv_spinning(sim_sock, self.opt.spin_s)
+                    except OSError as exc:
+                        self._recv_error("sim", exc)
+                        got = None
+                    if got is not None:
+                        self._on_sim(*got)
+                        continue
             wait = max(0.0, min(self.tele.next_due() - now, 0.02))
             ready, _, _ = select.select([sim_sock, self.gcs_sock], [], [], wait)
             if sim_sock in ready:
                 self._drain(sim_sock, self._on_sim, "sim")
             if self.gcs_sock in ready:
                 self._drain(self.gcs_sock, self._on_gcs, "gcs")
+
+    def _serve(self, until_s: float) -> bool | None:
+        """The simulator's datagrams answered in the compiled loop until ``until_s``
+        (VehicleStateMachine.serve), a datagram it leaves going to _on_sim as recv would
+        have given it: True when something was received; False when nothing was (a timeout,
+        a socket error: told as _recv_error tells it); None when the loop cannot take the
+        flight now (the interpreter's recv then)."""
+        r = self.vehicle.serve(self.sim_end, self.sim_sock.fileno(), self._serve_buffers, self._sim_sockaddr, until_s)
+        if r is None:
+            return None
+        why, value = r
+        if why == udp.LEFT:
+            rx, src = self._serve_buffers[:2]
+            self._on_sim(rx[:value].tobytes(), udp.address(src))
+        elif why == udp.SEND_FAILED:
+            self.warn("send_sim", f"cannot send to the simulator {self.sim_addr[1]}: {os.strerror(value)}")
+        elif why == udp.RECV_FAILED:
+            if value not in (errno.EAGAIN, errno.EWOULDBLOCK, errno.EINTR):
+                self._recv_error("sim", OSError(value, os.strerror(value)))
+            return False
+        return True
 
     def _drain(self, sock, handler, link: str) -> None:
         """Up to 64 waiting datagrams of ``link`` ('sim' or 'gcs') to ``handler``."""

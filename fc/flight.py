@@ -19,7 +19,7 @@ from fc.control import Controller, Reference
 from fc.control.controller import Memory
 from fc.executor import Plan
 from fc.step import Compiled, control_step_plain, memory_from, memory_values
-from quadlib import flightlog, simlink
+from quadlib import flightlog, simlink, udp
 from quadlib.simlink import VehicleSample
 
 
@@ -137,13 +137,52 @@ class Flight:
             m.seq, m.srcSystem, m.srcComponent)
         if status != lockstep.ANSWERED:
             return status, stamp, (code if status == lockstep.NOT_FAST else 1)
+        self._answered(stamp, code, seq)
+        return status, stamp, n
+
+    def _answered(self, stamp: int, code: int, seq: int) -> None:
+        """After answer_spline answered the state stamped ``stamp``: the step taken."""
         self._tau = (stamp - self.plan_t0_us) * 1e-6
         self.seq = int(seq)
         self._ref = None
         self._taken(code, (stamp - self.t0_us) * 1e-6)
         if self.outcome is not None:
             self._stop_rotors()
-        return status, stamp, n
+
+    @property
+    def serving(self) -> bool:
+        """Whether ``serve`` may take the next datagrams: the flight goes on along a spline leg
+        that answer_frame has already looked up for the last step's plan time."""
+        w = self._window
+        return w is not None and w is not _UNKNOWN and self.outcome is None
+
+    def serve(self, fd: int, buffers, sim, until_s: float, end, answered_us: int, landed_before: bool) -> tuple:
+        """answer_frame for datagram after datagram received on socket ``fd`` from ``sim``
+        (a quadlib.udp address), each answer sent there, in one compiled loop
+        (fc.lockstep.serve_spline) while ``serving`` and until ``until_s`` on the monotonic
+        clock. ``buffers``: (rx, src, srclen, clock, held) for it. Returns (why, value, steps,
+        answered_us, time_usec, length, last_s) as serve_spline does; the steps it answered are
+        taken (rows, plan time, commands; the frames counted on end's sequence), and on TAIL
+        so is the last one, as answer_frame takes it (its frame not counted)."""
+        start, duration, (ramp, knots, coef, seqs) = self._window
+        rx, src, srclen, clock, held = buffers
+        lim, m = self.limits, end.mav
+        why, value, steps, n, answered, mav_seq, stamp, code, seq, length, last = lockstep.serve_spline(
+            fd, rx, src, srclen, sim, clock, until_s, self._log, self._n, held, end.state, self._k, self._inp,
+            self._out, self._air, self.t0_us, self.plan_t0_us, start, duration, ramp, knots, coef, seqs, self.seq,
+            answered_us, landed_before, self.kind == "takeoff", self.kind == "land" and self.in_mission,
+            lim.tilt_max_rad, lim.pos_err_max_m, lim.time_max_s, end.tx, m.seq, m.srcSystem, m.srcComponent)
+        self._n = n
+        if steps:
+            m.seq = mav_seq
+            self._tau = (answered - self.plan_t0_us) * 1e-6
+            self._ref = None
+            self.controls = tuple(self._out[kernel.CMD:kernel.CMD + 4].tolist())
+        if why == udp.FULL:
+            self._grow()
+        elif why == udp.TAIL:
+            self._answered(stamp, code, seq)
+        return why, value, steps, answered, stamp, length, last
 
     @property
     def rows(self) -> np.ndarray:

@@ -14,7 +14,7 @@ import math
 from fc import compiled_step as kernel
 from fc import executor, vehicle_state
 from fc.control import backstepping, gains, mixer, outer, pid, smc, types
-from quadlib import fastlink, frames, params, simlink, wire
+from quadlib import fastlink, frames, params, simlink, udp, wire
 from quadlib.jit import cache_follows, njit
 
 NONE, CRASHED, COMPLETED, LANDED_EARLY, CONTROLLER_FAULT, DIVERGED_TILT, DIVERGED_POSITION, DIVERGED_TIME = range(8)
@@ -124,6 +124,54 @@ def answer_spline(rx, state, k, inp, out, row, air, t0_us, plan_t0_us, start, du
     return ANSWERED, stamp, code, seq, n
 
 
+@njit(cache=True, nogil=True)   # it waits in recvfrom: the process's other threads run meanwhile
+def serve_spline(fd, rx, src, srclen, sim, clock, until_s, log, n_row, held, state, k, inp, out, air, t0_us,
+                 plan_t0_us, start, duration, ramp, knots, coef, seqs, seq_held, answered_us, landed_before, takeoff_leg,
+                 landing_in_mission, tilt_max, pos_err_max, time_max, tx, mav_seq, sysid, compid):
+    """The FC's loop while a flight goes on along a spline leg, compiled: receive on socket
+    ``fd`` (blocking, with its timeout) and answer each datagram from the simulator (``sim``,
+    a quadlib.udp address) that answer_spline answers, its row in ``log[n_row]``, the
+    frame sent back at once, the state kept in ``held`` — what Autopilot._on_sim does for
+    it, step after step, without the interpreter. A step that ends the flight, comes near
+    the position limit or reaches another mission item than ``seq_held`` is taken but not
+    sent (TAIL): its bookkeeping is the interpreter's. Returns (why, value, steps, n_row,
+    answered_us, mav_seq, time_usec, code, seq, length, last_s) as of the ``steps`` answered
+    and sent: why and value as quadlib.udp says (LEFT: ``value`` bytes in ``rx``, read
+    into ``state`` and left as answer_spline leaves them; TAIL: the step's time_usec, code,
+    seq and frame ``length``, its row at ``n_row``, its frame not counted in ``mav_seq``;
+    else ``length`` is the last sent frame's, still in ``tx``); ``last_s``, the monotonic
+    clock after the last step taken."""
+    steps, last, length = 0, 0.0, 0
+    while True:
+        if n_row >= log.shape[0]:
+            return udp.FULL, 0, steps, n_row, answered_us, mav_seq, 0, NONE, seq_held, length, last
+        got = udp.recv(fd, rx, src, srclen)
+        if got < 0:
+            return udp.RECV_FAILED, -got, steps, n_row, answered_us, mav_seq, 0, NONE, seq_held, length, last
+        for j in range(udp.SOCKADDR_BYTES):
+            if src[j] != sim[j]:
+                return udp.LEFT, got, steps, n_row, answered_us, mav_seq, 0, NONE, seq_held, length, last
+        status, stamp, code, seq, n = answer_spline(
+            rx[:got], state, k, inp, out, log[n_row], air, t0_us, plan_t0_us, start, duration, ramp, knots, coef, seqs,
+            answered_us, landed_before, takeoff_leg, landing_in_mission, tilt_max, pos_err_max, time_max, tx, mav_seq,
+            sysid, compid)
+        if status != ANSWERED:
+            return udp.LEFT, got, steps, n_row, answered_us, mav_seq, 0, NONE, seq_held, length, last
+        last = udp.monotonic(clock)
+        if code != NONE or seq != seq_held:
+            return udp.TAIL, got, steps, n_row, answered_us, mav_seq, stamp, code, seq, n, last
+        n_row += 1
+        steps += 1
+        answered_us, length = stamp, n
+        mav_seq = (mav_seq + 1) % 256
+        held[:] = state
+        sent = udp.send(fd, tx, n, sim)
+        if sent < 0:
+            return udp.SEND_FAILED, -sent, steps, n_row, answered_us, mav_seq, 0, NONE, seq_held, length, last
+        if last >= until_s:
+            return udp.DUE, 0, steps, n_row, answered_us, mav_seq, 0, NONE, seq_held, length, last
+
+
 def settle(code: int, x: float, y: float, z: float, ref, t: float, pos_err_max: float, time_max: float) -> int:
     """``judge``'s code with NEAR_POSITION_LIMIT decided: the position error as math.dist
     gives it (what the readable judge always used), then the time."""
@@ -155,7 +203,17 @@ def warm_up() -> None:
     k[kernel.LAW] = kernel.LAW_ID["smc"]
     answer_spline(rx, np.zeros(15), k, np.zeros(kernel.N_IN), np.zeros(kernel.N_OUT), np.zeros(32), np.zeros(3),
                   0, 0, 0.0, 1.0, ramp, knots, coef, seqs, -1, False, False, False, 1.2, 5.0, 300.0, tx, 0, 1, 1)
+    if udp.AVAILABLE:   # the state from nobody it serves: the loop hands it back at once
+        import socket
+        with socket.socket(socket.AF_INET, socket.SOCK_DGRAM) as s:
+            s.bind(("127.0.0.1", 0))
+            s.setblocking(False)
+            s.sendto(rx, s.getsockname())
+            serve_spline(s.fileno(), np.zeros(512, np.uint8), np.zeros(16, np.uint8), np.zeros(1, np.uint32),
+                         np.zeros(16, np.uint8), np.zeros(2, np.int64), 0.0, np.zeros((2, 32)), 0, np.zeros(15),
+                         np.zeros(15), k, np.zeros(kernel.N_IN), np.zeros(kernel.N_OUT), np.zeros(3), 0, 0, 0.0, 1.0,
+                         ramp, knots, coef, seqs, 0, -1, False, False, False, 1.2, 5.0, 300.0, tx, 0, 1, 1)
 
 
 cache_follows(__name__, kernel, backstepping, mixer, outer, pid, smc, types, vehicle_state, frames, params, gains,
-              executor, wire, simlink, fastlink)   # as compiled_step, and the spline and the frames
+              executor, wire, simlink, fastlink, udp)   # as compiled_step, and the spline, the frames, the calls

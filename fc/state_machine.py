@@ -29,7 +29,7 @@ from fc.flight import Flight, Outcome
 from fc.mission_server import MissionServer
 from fc.param_store import ParamStore
 from fc.telemetry import SIM_HEALTHY_S
-from quadlib import frames, modes
+from quadlib import frames, modes, udp
 from quadlib import mission as M
 from quadlib.modes import SUB_LAND, SUB_LOITER, SUB_MISSION, SUB_NAMES, SUB_RTL, SUB_TAKEOFF
 from quadlib.simlink import ON_GROUND, QUALITY_CRASHED, VehicleSample, sample_from_state
@@ -190,10 +190,38 @@ class VehicleStateMachine:
         status, stamp, got = f.answer_frame(data, end, self.answered_us, landed)
         if status != lockstep.ANSWERED:
             return got, stamp, False
+        self._answered_frame(f, stamp, landed, end, got, now)
+        return 1, stamp, True
+
+    def _answered_frame(self, f: Flight, stamp: int, landed: bool, end, length: int, now: float) -> None:
+        """After Flight.answer_frame (or serve) took the step for the state in end.state."""
         self.last_sim_s = now
         self._raw = (stamp, end.state.copy(), landed)
-        self._answer(f, stamp, f.controls, end.sent(got) if f.outcome is None else None)
-        return 1, stamp, True
+        self._answer(f, stamp, f.controls, end.sent(length) if f.outcome is None else None)
+
+    def serve(self, end, fd: int, buffers, sim, until_s: float):
+        """``on_frame`` for datagram after datagram received on socket ``fd``, each answered
+        in the compiled loop (Flight.serve) while the flight goes on along one spline leg and
+        nothing but the answer is due (``_answer``'s other cases: the take-off's end, another
+        mission item); ``end`` as for on_frame, ``buffers`` and ``sim`` as Flight.serve takes
+        them. None, having read nothing, when it cannot; else (why, value) as
+        fc.lockstep.serve_spline returns them, what it answered taken as on_frame takes it."""
+        f = self.flight
+        if (f is None or self.pending_reset is not None or self._sample is None or not f.serving
+                or (self.sub_mode == SUB_TAKEOFF and not f.in_mission and f.kind == "hold")
+                or (f.in_mission and f.seq >= 0 and f.seq != self.missions.current)):
+            return None
+        landed = self._sample.landed
+        why, value, steps, answered, stamp, length, last = f.serve(fd, buffers, sim, until_s, end, self.answered_us,
+                                                                   landed)
+        if steps:   # what on_frame and _answer did for each
+            self.answered_us, self.last_sim_s = answered, last
+            self._raw = (answered, buffers[4].copy(), landed)
+            if why != udp.TAIL:
+                self.answer = end.tx[:length].tobytes()
+        if why == udp.TAIL:
+            self._answered_frame(f, stamp, landed, end, length, last)
+        return why, value
 
     @property
     def sample(self) -> VehicleSample | None:

@@ -22,6 +22,11 @@ import numpy as np
 from quadlib.jit import COMPILED, njit
 
 SOCKADDR_BYTES = 16   # struct sockaddr_in
+# why a compiled lockstep loop (sitl.kernel.lockstep_serve, fc.lockstep.serve_spline) came
+# back: a datagram it leaves to the interpreter; a failed receive (a timeout is EAGAIN) or
+# send, with the errno; its time is up; a step taken whose bookkeeping is the interpreter's
+# (the FC's: an ending, another mission item); no room left (the FC's log)
+LEFT, RECV_FAILED, SEND_FAILED, DUE, TAIL, FULL = range(6)
 
 if COMPILED:
     from numba import config as _config

@@ -93,8 +93,7 @@ def lockstep_step(rx, t_us, period_us, x, consts, wind, h, n, tx, seq, sysid, co
     return STEPPED, wire.put_state(tx, t_us + period_us, vals, _QUALITY_OK, _IN_AIR, seq, sysid, compid)
 
 
-# lockstep_serve's answers
-LEFT, RECV_FAILED, SEND_FAILED, DUE = range(4)
+LEFT, RECV_FAILED, SEND_FAILED, DUE = udp.LEFT, udp.RECV_FAILED, udp.SEND_FAILED, udp.DUE   # lockstep_serve's answers
 
 
 @njit(cache=True, nogil=True)   # it waits in recvfrom: the process's other threads run meanwhile
