@@ -153,7 +153,7 @@ class Autopilot:
             print(f"fc: warning: {text} (further ones are only counted)", file=self.log, flush=True)
 
     def send_gcs(self, msg) -> None:
-        data = bytes(msg.pack(self.mav))
+        data = simlink.packed(self.mav, msg)
         for ep in (*self.endpoints, *self.peers):
             try:
                 self.gcs_sock.sendto(data, ep)
@@ -167,9 +167,8 @@ class Autopilot:
             self.warn("send_sim", f"cannot send to the simulator {self.sim_addr[1]}: {exc.strerror or exc}")
 
     def _reset_sim(self) -> None:
-        self._send_sim(bytes(self.sim_mav.command_long_encode(simlink.SIM_SYSTEM_ID, simlink.SIM_COMPONENT_ID,
-                                                              mav.MAV_CMD_PREFLIGHT_REBOOT_SHUTDOWN, 0,
-                                                              1, 0, 0, 0, 0, 0, 0).pack(self.sim_mav)))
+        self._send_sim(simlink.packed(self.sim_mav, self.sim_mav.command_long_encode(
+            simlink.SIM_SYSTEM_ID, simlink.SIM_COMPONENT_ID, mav.MAV_CMD_PREFLIGHT_REBOOT_SHUTDOWN, 0, 1, 0, 0, 0, 0, 0, 0)))
 
     def text(self, message: str, severity: int = mav.MAV_SEVERITY_INFO) -> None:
         """STATUSTEXT to the GCS (chunked past 50 characters) and a line on stderr."""
@@ -217,8 +216,8 @@ class Autopilot:
             now = time.monotonic()
             if vehicle.flight is None or now >= next_chores:   # in flight: once per CHORES_S, not per step
                 if now >= next_sim_hb:
-                    self._send_sim(bytes(self.sim_mav.heartbeat_encode(mav.MAV_TYPE_QUADROTOR,
-                                                                       mav.MAV_AUTOPILOT_PX4, 0, 0, 0).pack(self.sim_mav)))
+                    self._send_sim(simlink.packed(self.sim_mav, self.sim_mav.heartbeat_encode(
+                        mav.MAV_TYPE_QUADROTOR, mav.MAV_AUTOPILOT_PX4, 0, 0, 0)))
                     next_sim_hb = now + SIM_HEARTBEAT_S
                 self.tele.run_due(now)
                 self._forget_silent_peers(now)

@@ -241,9 +241,14 @@ class VehicleStateMachine:
         self._answer(f, s.time_usec, f.step(s))
 
     def _answer(self, f: Flight, time_usec: int, controls, answer: bytes | None = None) -> None:
-        """``answer``: the frame of ``controls`` already written (Flight.answer_frame's)."""
+        """``answer``: the frame of ``controls`` already written (Flight.answer_frame's). A step
+        that ends the flight is not answered: nothing is framed for it (a frame framed and not
+        sent would leave a gap in the MAVLink sequence the simulator sees)."""
         self.answered_us = time_usec
-        self.answer = self._encode(time_usec, controls) if answer is None else answer
+        if f.outcome is not None:
+            self.answer = None
+        else:
+            self.answer = self._encode(time_usec, controls) if answer is None else answer
         if self.sub_mode == SUB_TAKEOFF and not f.in_mission and f.kind == "hold" and f.outcome is None:
             self.sub_mode = SUB_LOITER         # at the takeoff's altitude: hold there, as PX4 does
             self._publish(HEARTBEAT)

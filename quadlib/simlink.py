@@ -144,6 +144,16 @@ def decode_sample(odometry, landed_state: int) -> VehicleSample:
 _ZEROS12 = (0.0,) * 12
 
 
+def packed(mav, msg) -> bytes:
+    """``msg`` framed by the pymavlink object ``mav`` (its ids, its signing), its sequence
+    number counted as MAVLink.send counts it: ``msg.pack(mav)`` alone does not count, and
+    frames that all carry one number read as 255 lost between each two to a ground station
+    (pymavlink's mav_loss, QGroundControl's and MAVProxy's link statistics)."""
+    data = bytes(msg.pack(mav))
+    mav.seq = (mav.seq + 1) % 256
+    return data
+
+
 def encode_controls(mav, time_usec: int, controls) -> bytes:
     """HIL_ACTUATOR_CONTROLS answering the state stamped ``time_usec``."""
     return fastlink.frame(mav, fastlink.HIL_CONTROLS, time_usec, LOCKSTEP_FLAG, *controls, *_ZEROS12, 0)

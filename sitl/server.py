@@ -123,13 +123,13 @@ class LockstepServer:
             time.sleep(delay)
 
     def _statustext(self, severity: int, text: str) -> None:
-        self._send(bytes(self.mav.statustext_encode(severity, text.encode()[:50]).pack(self.mav)))
+        self._send(simlink.packed(self.mav, self.mav.statustext_encode(severity, text.encode()[:50])))
 
     def _heartbeat(self) -> None:
         from pymavlink.dialects.v20 import common as m
 
-        self._send(bytes(self.mav.heartbeat_encode(m.MAV_TYPE_QUADROTOR, m.MAV_AUTOPILOT_INVALID, 0, 0,
-                                                   m.MAV_STATE_ACTIVE).pack(self.mav)))
+        self._send(simlink.packed(self.mav, self.mav.heartbeat_encode(m.MAV_TYPE_QUADROTOR, m.MAV_AUTOPILOT_INVALID,
+                                                                      0, 0, m.MAV_STATE_ACTIVE)))
 
     def warn(self, kind: str, text: str) -> None:
         self.counts[kind] += 1
@@ -155,8 +155,8 @@ class LockstepServer:
             if msg.get_type() == "COMMAND_LONG":
                 from pymavlink.dialects.v20 import common as m
                 try:
-                    self.sock.sendto(bytes(self.mav.command_ack_encode(msg.command, m.MAV_RESULT_DENIED).pack(self.mav)),
-                                     addr)
+                    self.sock.sendto(simlink.packed(self.mav, self.mav.command_ack_encode(msg.command,
+                                                                                          m.MAV_RESULT_DENIED)), addr)
                 except OSError:
                     pass
 
@@ -271,7 +271,7 @@ class LockstepServer:
             result = m.MAV_RESULT_ACCEPTED
         else:
             result = m.MAV_RESULT_UNSUPPORTED
-        self._send(bytes(self.mav.command_ack_encode(msg.command, result).pack(self.mav)))
+        self._send(simlink.packed(self.mav, self.mav.command_ack_encode(msg.command, result)))
         if result == m.MAV_RESULT_ACCEPTED:
             self._send_state()
 

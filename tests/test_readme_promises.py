@@ -14,10 +14,10 @@ from tests.paths import README, ROOT
 PROMISES = {
     # the same OpenBLAS kernels and numpy loops on every machine (session 14)
     "asks OpenBLAS for the Haswell kernels the results were flown with": [
-        "tests/quadlib/test_blas.py::test_each_process_asks_for_the_haswell_kernels_and_numpys_avx2_loops_before_numpy_loads",
+        "tests/quadlib/test_blas.py::test_each_process_asks_for_the_haswell_kernels_numpys_avx2_loops_and_one_thread_before_numpy_loads",
         "tests/quadlib/test_blas.py::test_this_suite_runs_the_kernels_and_loops_it_asked_for",
         "tests/quadlib/test_blas.py::test_pin_asks_only_what_the_cpu_can_run_and_only_before_numpy"],
-    "`OPENBLAS_CORETYPE` or `NPY_DISABLE_CPU_FEATURES` stands, and a fork server forks only for": [
+    "`NPY_DISABLE_CPU_FEATURES` or `OPENBLAS_NUM_THREADS` stands, and a fork server forks only for": [
         "tests/quadlib/test_blas.py::test_a_users_own_settings_stand",
         "tests/quadlib/test_blas.py::test_a_fork_server_serves_only_askers_with_its_own_blas_and_numpy_settings"],
     # gcs forkserver (issue 18)
