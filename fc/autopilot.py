@@ -102,7 +102,7 @@ class Autopilot:
         self.mav.robust_parsing = True
         self.sim_mav = simlink.new_mavlink(opt.system_id, simlink.FC_COMPONENT_ID)
         self.sim_end = wire.FcEnd(self.sim_mav)   # the hot path's frames, compiled
-        # the compiled loop's buffers (fc.lockstep.serve_spline): datagram, sender, its
+        # the compiled loop's buffers (fc.lockstep.serve_leg): datagram, sender, its
         # length, the clock, the last state answered
         self._serve_buffers = (np.zeros(65536, np.uint8), np.zeros(udp.SOCKADDR_BYTES, np.uint8),
                                np.zeros(1, np.uint32), np.zeros(2, np.int64), np.zeros(15))

@@ -37,9 +37,9 @@ from typing import Callable
 import numpy as np
 from scipy.interpolate import CubicSpline
 
-from fc.control import Reference
+from fc.control import Reference, types
 from quadlib import mission as M
-from quadlib.jit import njit
+from quadlib.jit import cache_follows, njit
 
 ZERO = (0.0, 0.0, 0.0)
 
@@ -60,15 +60,30 @@ class Leg:
     kind: str
     end: tuple = ZERO                      # position at the end (for the next leg)
     fill: Callable | None = None           # (τ, buf, at) → seq, fn's values written to buf[at:at + 15]
-    spline: tuple | None = None            # a path's (ramp, knots, coef, seqs as int64): fill's data, for fc.lockstep
+    # (shape, ramp or the shape's constants, knots, coef, seqs as int64): what leg_fill takes, for fc.lockstep
+    compiled: tuple | None = None
 
     def seq_at(self, tau: float) -> int:
         return self.seq(tau) if callable(self.seq) else self.seq
 
 
+# the shapes of leg the FC's compiled answer flies (Leg.compiled's first item, fc.lockstep):
+# their fills below write what the leg's fn gives, bit for bit (tests/fc/test_executor_compiled.py)
+SPLINE, TAKEOFF, LAND, HOLD = range(4)
+_NO_KNOTS, _NO_COEF = np.zeros(1), np.zeros((1, 3, 4))
+
+
+def _compiled(shape: int, constants, seq: int) -> tuple:
+    """Leg.compiled for a leg of one ``shape`` flying mission item ``seq``: (shape, its seven
+    constants, knots, coefficients, seqs) as fc.lockstep takes a spline's."""
+    c = tuple(float(v) for v in constants)
+    return shape, c + (0.0,) * (7 - len(c)), _NO_KNOTS, _NO_COEF, np.array([seq], np.int64)
+
+
 def _hold(point, duration, seq, kind="hold") -> Leg:
     p = tuple(point)
-    return Leg(duration, lambda tau: (p, ZERO, ZERO, ZERO, ZERO), seq, kind, p)
+    return Leg(duration, lambda tau: (p, ZERO, ZERO, ZERO, ZERO), seq, kind, p,
+               compiled=_compiled(HOLD, p, seq) if all(isinstance(v, float) for v in p) else None)
 
 
 def _takeoff(start, altitude, speed, seq) -> Leg:
@@ -88,7 +103,7 @@ def _takeoff(start, altitude, speed, seq) -> Leg:
             d3s = d4s = 0.0
         return ((x0, y0, z0 + dz * s), (0.0, 0.0, dz * ds), (0.0, 0.0, dz * dds), (0.0, 0.0, dz * d3s),
                 (0.0, 0.0, dz * d4s))
-    return Leg(T, fn, seq, "takeoff", (x0, y0, altitude))
+    return Leg(T, fn, seq, "takeoff", (x0, y0, altitude), compiled=_compiled(TAKEOFF, (T, x0, y0, z0, dz, 2.0, 3.0), seq))
 
 
 def _ramp_profile(length, speed, accel):
@@ -181,6 +196,62 @@ def _spline_fill(tau, ramp, knots, coef, buf, at):
 
 
 @njit(cache=True)
+def _takeoff_fill(tau, c, buf, at):
+    """_takeoff's fn(tau) into buf[at:at + 15], the same expressions (c: T, x0, y0, z0, dz,
+    2.0, 3.0). Python's ``**`` is libm's pow, and so is math.pow here, but for a constant
+    exponent: LLVM makes pow(x, 2.0) x * x, which differs from libm's in 79 of 100,000 x in
+    [0, 1] — the exponents come in with the constants."""
+    T, x0, y0, z0, dz, two, three = c
+    u = types.fmin(types.fmax(tau / T, 0.0), 1.0)
+    s = math.pow(u, three) * (10 - 15 * u + 6 * u * u)
+    ds = 30 * u * u * math.pow(1 - u, two) / T
+    dds = 60 * u * (1 - u) * (1 - 2 * u) / (T * T)
+    if 0.0 <= tau < T:
+        d3s = (60 - 360 * u + 360 * u * u) / (T * T * T)
+        d4s = (720 * u - 360) / (T * T * T * T)
+    else:
+        d3s = d4s = 0.0
+    vals = (x0, y0, z0 + dz * s, 0.0, 0.0, dz * ds, 0.0, 0.0, dz * dds, 0.0, 0.0, dz * d3s, 0.0, 0.0, dz * d4s)
+    for j in range(15):
+        buf[at + j] = vals[j]
+
+
+@njit(cache=True)
+def _land_fill(tau, c, buf, at):
+    """_land's fn(tau) into buf[at:at + 15], the same expressions (c: speed, Ta, x0, y0, z0)."""
+    speed, Ta, x0, y0, z0 = c[0], c[1], c[2], c[3], c[4]
+    if tau < Ta:
+        s = speed / 2 * (tau - Ta / math.pi * math.sin(math.pi * tau / Ta))
+        v = speed / 2 * (1 - math.cos(math.pi * tau / Ta))
+        a = speed * math.pi / (2 * Ta) * math.sin(math.pi * tau / Ta)
+        w = math.pi / Ta
+        j = speed * math.pi / (2 * Ta) * w * math.cos(w * tau)
+        sn = -speed * math.pi / (2 * Ta) * w * w * math.sin(w * tau)
+    else:
+        s, v, a = speed * Ta / 2 + speed * (tau - Ta), speed, 0.0
+        j = sn = 0.0
+    vals = (x0, y0, z0 - s, 0.0, 0.0, -v, 0.0, 0.0, -a, 0.0, 0.0, -j, 0.0, 0.0, -sn)
+    for k in range(15):
+        buf[at + k] = vals[k]
+
+
+@njit(cache=True)
+def leg_fill(shape, tau, ramp, knots, coef, buf, at):
+    """The reference of a leg of ``shape`` at its time tau into buf[at:at + 15] (its fill's,
+    or its fn's, values); returns how many knots lie at or before the point (0 off a spline)."""
+    if shape == SPLINE:
+        return _spline_fill(tau, ramp, knots, coef, buf, at)
+    if shape == TAKEOFF:
+        _takeoff_fill(tau, ramp, buf, at)
+    elif shape == LAND:
+        _land_fill(tau, ramp, buf, at)
+    else:
+        for j in range(15):
+            buf[at + j] = ramp[j] if j < 3 else 0.0
+    return 0
+
+
+@njit(cache=True)
 def _spline_point(tau, ramp, knots, coef):
     """_spline_fill's values as (pos, vel, acc, jerk, snap)."""
     b = np.empty(15)
@@ -219,7 +290,7 @@ def _path(points, seqs, speed, accel) -> Leg | None:
 
     def fill(tau, buf, at):
         return sq[min(_spline_fill(tau, ramp, knots, coef, buf, at), len(sq) - 1)]
-    return Leg(T, fn, seq, "path", tuple(P[-1].tolist()), fill, (ramp, knots, coef, np.array(sq, np.int64)))
+    return Leg(T, fn, seq, "path", tuple(P[-1].tolist()), fill, (SPLINE, ramp, knots, coef, np.array(sq, np.int64)))
 
 
 def warm_up() -> Leg:
@@ -248,7 +319,7 @@ def _land(start, speed, accel, seq) -> Leg:
             s, v, a = speed * Ta / 2 + speed * (tau - Ta), speed, 0.0
             j = sn = 0.0
         return (x0, y0, z0 - s), (0.0, 0.0, -v), (0.0, 0.0, -a), (0.0, 0.0, -j), (0.0, 0.0, -sn)
-    return Leg(math.inf, fn, seq, "land", (x0, y0, -math.inf))
+    return Leg(math.inf, fn, seq, "land", (x0, y0, -math.inf), compiled=_compiled(LAND, (speed, Ta, x0, y0, z0), seq))
 
 
 @dataclass
@@ -275,15 +346,15 @@ class Plan:
             i = len(self.legs) - 1
         return self.legs[i], min(t - self.starts[i], self.legs[i].duration_s)
 
-    def spline_window(self, t: float):
-        """(start, duration, the leg's spline) of the spline leg ``locate(t)`` finds: every t'
-        in [start, start + duration) finds it too, at min(t' − start, duration); None for any
-        other leg."""
+    def window(self, t: float):
+        """(start, duration, Leg.compiled) of the leg ``locate(t)`` finds, if it has a compiled
+        fill: every t' in [start, start + duration) finds it too, at min(t' − start, duration);
+        None for any other leg."""
         if t >= self.duration_s or not self.legs:
             return None
         i = self._index(t)
         leg = self.legs[i]
-        return None if leg.spline is None else (self.starts[i], leg.duration_s, leg.spline)
+        return None if leg.compiled is None else (self.starts[i], leg.duration_s, leg.compiled)
 
     def reference(self, t: float) -> tuple[Reference, int, str]:
         """(reference, current mission item seq, leg kind) at time t."""
@@ -418,3 +489,6 @@ def mission_plan(items: list[M.Item], home: M.Home, start, speeds: Speeds, first
     if not legs or math.isfinite(sum(leg.duration_s for leg in legs)):
         legs.append(_hold(here, math.inf, len(items) - 1))
     return Plan(legs)
+
+
+cache_follows(__name__, types)   # the fills inline CPython's min and max

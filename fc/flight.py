@@ -113,8 +113,9 @@ class Flight:
 
     def answer_frame(self, rx, end, answered_us: int, landed_before: bool):
         """``step_state`` and the answer's frame, from a datagram not yet read, in one compiled
-        call (fc.lockstep.answer_spline) while the leg of the last step_state goes on, if it
-        is a spline (a path, a goto, an RTL's level leg; ``kind`` stays what step_state set,
+        call (fc.lockstep.answer_leg) while the leg of the last step_state goes on, if it
+        has a compiled fill (Leg.compiled: a path, a goto, an RTL's level leg, a take-off, a landing, a
+        hold; ``kind`` stays what step_state set,
         and a new plan's first step is step_state's): (status,
         time_usec, found or frame length). ANSWERED: the step is taken (the log row, the
         reference, ``seq``, ``outcome``, ``controls``; the HIL_ACTUATOR_CONTROLS in end's
@@ -123,16 +124,16 @@ class Flight:
         state in it, get_state's found last. ``end``: the quadlib.wire.FcEnd it came on."""
         w = self._window
         if w is _UNKNOWN:
-            w = self._window = None if self._tau is None or not self._compiled else self.plan.spline_window(self._tau)
+            w = self._window = None if self._tau is None or not self._compiled else self.plan.window(self._tau)
         if w is None:
             found, stamp = end.parse(rx)
             return (lockstep.PARSED if found == 1 else lockstep.NOT_FAST), stamp, found
-        start, duration, (ramp, knots, coef, seqs) = w
+        start, duration, (shape, ramp, knots, coef, seqs) = w
         self._grow()
         lim, m = self.limits, end.mav
-        status, stamp, code, seq, n = lockstep.answer_spline(
+        status, stamp, code, seq, n = lockstep.answer_leg(
             rx, end.state, self._k, self._inp, self._out, self._log[self._n], self._air, self.t0_us, self.plan_t0_us,
-            start, duration, ramp, knots, coef, seqs, answered_us, landed_before, self.kind == "takeoff",
+            start, duration, shape, ramp, knots, coef, seqs, answered_us, landed_before, self.kind == "takeoff",
             self.kind == "land" and self.in_mission, lim.tilt_max_rad, lim.pos_err_max_m, lim.time_max_s, end.tx,
             m.seq, m.srcSystem, m.srcComponent)
         if status != lockstep.ANSWERED:
@@ -141,7 +142,7 @@ class Flight:
         return status, stamp, n
 
     def _answered(self, stamp: int, code: int, seq: int) -> None:
-        """After answer_spline answered the state stamped ``stamp``: the step taken."""
+        """After answer_leg answered the state stamped ``stamp``: the step taken."""
         self._tau = (stamp - self.plan_t0_us) * 1e-6
         self.seq = int(seq)
         self._ref = None
@@ -151,7 +152,7 @@ class Flight:
 
     @property
     def serving(self) -> bool:
-        """Whether ``serve`` may take the next datagrams: the flight goes on along a spline leg
+        """Whether ``serve`` may take the next datagrams: the flight goes on along a leg with a compiled fill
         that answer_frame has already looked up for the last step's plan time."""
         w = self._window
         return w is not None and w is not _UNKNOWN and self.outcome is None
@@ -159,17 +160,17 @@ class Flight:
     def serve(self, fd: int, buffers, sim, until_s: float, end, answered_us: int, landed_before: bool) -> tuple:
         """answer_frame for datagram after datagram received on socket ``fd`` from ``sim``
         (a quadlib.udp address), each answer sent there, in one compiled loop
-        (fc.lockstep.serve_spline) while ``serving`` and until ``until_s`` on the monotonic
+        (fc.lockstep.serve_leg) while ``serving`` and until ``until_s`` on the monotonic
         clock. ``buffers``: (rx, src, srclen, clock, held) for it. Returns (why, value, steps,
-        answered_us, time_usec, length, last_s) as serve_spline does; the steps it answered are
+        answered_us, time_usec, length, last_s) as serve_leg does; the steps it answered are
         taken (rows, plan time, commands; the frames counted on end's sequence), and on TAIL
         so is the last one, as answer_frame takes it (its frame not counted)."""
-        start, duration, (ramp, knots, coef, seqs) = self._window
+        start, duration, (shape, ramp, knots, coef, seqs) = self._window
         rx, src, srclen, clock, held = buffers
         lim, m = self.limits, end.mav
-        why, value, steps, n, answered, mav_seq, stamp, code, seq, length, last = lockstep.serve_spline(
+        why, value, steps, n, answered, mav_seq, stamp, code, seq, length, last = lockstep.serve_leg(
             fd, rx, src, srclen, sim, clock, until_s, self._log, self._n, held, end.state, self._k, self._inp,
-            self._out, self._air, self.t0_us, self.plan_t0_us, start, duration, ramp, knots, coef, seqs, self.seq,
+            self._out, self._air, self.t0_us, self.plan_t0_us, start, duration, shape, ramp, knots, coef, seqs, self.seq,
             answered_us, landed_before, self.kind == "takeoff", self.kind == "land" and self.in_mission,
             lim.tilt_max_rad, lim.pos_err_max_m, lim.time_max_s, end.tx, m.seq, m.srcSystem, m.srcComponent)
         self._n = n

@@ -82,21 +82,22 @@ def period_judged(k, inp, out, row, t, seq, state, air, crashed, landed, takeoff
                  tilt_max, pos_err_max, time_max)
 
 
-# answer_spline's status: the answer is in tx; the state was read but is Python's to answer;
+# answer_leg's status: the answer is in tx; the state was read but is Python's to answer;
 # no fast frame (pymavlink's)
 ANSWERED, PARSED, NOT_FAST = 0, 1, 2
 _CRASHED, _ON_GROUND = simlink.QUALITY_CRASHED, simlink.ON_GROUND
 
 
 @njit(cache=True)
-def answer_spline(rx, state, k, inp, out, row, air, t0_us, plan_t0_us, start, duration, ramp, knots, coef,
-                  seqs, answered_us, landed_before, takeoff_leg, landing_in_mission, tilt_max, pos_err_max, time_max,
-                  tx, mav_seq, sysid, compid):
+def answer_leg(rx, state, k, inp, out, row, air, t0_us, plan_t0_us, start, duration, shape, ramp, knots, coef,
+               seqs, answered_us, landed_before, takeoff_leg, landing_in_mission, tilt_max, pos_err_max, time_max,
+               tx, mav_seq, sysid, compid):
     """The FC's whole answer to a simulator datagram in one call, for the common step: a new
     state (past ``answered_us``), not crashed, its landed state as before, in a compiled
-    flight on a spline leg whose plan time lies in [start, start + duration). The state read into
-    ``state`` (quadlib.wire.get_state), the reference from the spline (fc.executor's
-    _spline_fill, as Plan.fill: the leg's time min(τ − start, duration), the mission item
+    flight on a leg with a compiled fill (fc.executor.Leg.compiled: a spline, a take-off, a
+    landing, a hold) whose plan time lies in [start, start + duration). The state read into
+    ``state`` (quadlib.wire.get_state), the reference of the leg's ``shape`` (fc.executor's
+    leg_fill, as Plan.fill: the leg's time min(τ − start, duration), the mission item
     from ``seqs``), ``period_judged``, and the HIL_ACTUATOR_CONTROLS of its commands into tx
     with MAVLink sequence ``mav_seq`` (quadlib.wire.put_controls). Returns (status, time_usec,
     outcome code, mission item, frame length): PARSED (the state is in ``state``, nothing
@@ -113,7 +114,7 @@ def answer_spline(rx, state, k, inp, out, row, air, t0_us, plan_t0_us, start, du
     leg_tau = tau - start
     if duration < leg_tau:
         leg_tau = duration
-    passed = executor._spline_fill(leg_tau, ramp, knots, coef, inp, kernel.RPOS)
+    passed = executor.leg_fill(shape, leg_tau, ramp, knots, coef, inp, kernel.RPOS)
     seq = seqs[min(passed, len(seqs) - 1)]
     t = (stamp - t0_us) * 1e-6
     code = period_judged(k, inp, out, row, t, float(seq), state, air, False, landed, takeoff_leg, landing_in_mission,
@@ -125,19 +126,19 @@ def answer_spline(rx, state, k, inp, out, row, air, t0_us, plan_t0_us, start, du
 
 
 @njit(cache=True, nogil=True)   # it waits in recvfrom: the process's other threads run meanwhile
-def serve_spline(fd, rx, src, srclen, sim, clock, until_s, log, n_row, held, state, k, inp, out, air, t0_us,
-                 plan_t0_us, start, duration, ramp, knots, coef, seqs, seq_held, answered_us, landed_before, takeoff_leg,
-                 landing_in_mission, tilt_max, pos_err_max, time_max, tx, mav_seq, sysid, compid):
-    """The FC's loop while a flight goes on along a spline leg, compiled: receive on socket
+def serve_leg(fd, rx, src, srclen, sim, clock, until_s, log, n_row, held, state, k, inp, out, air, t0_us,
+              plan_t0_us, start, duration, shape, ramp, knots, coef, seqs, seq_held, answered_us, landed_before,
+              takeoff_leg, landing_in_mission, tilt_max, pos_err_max, time_max, tx, mav_seq, sysid, compid):
+    """The FC's loop while a flight goes on along a leg answer_leg flies, compiled: receive on socket
     ``fd`` (blocking, with its timeout) and answer each datagram from the simulator (``sim``,
-    a quadlib.udp address) that answer_spline answers, its row in ``log[n_row]``, the
+    a quadlib.udp address) that answer_leg answers, its row in ``log[n_row]``, the
     frame sent back at once, the state kept in ``held`` — what Autopilot._on_sim does for
     it, step after step, without the interpreter. A step that ends the flight, comes near
     the position limit or reaches another mission item than ``seq_held`` is taken but not
     sent (TAIL): its bookkeeping is the interpreter's. Returns (why, value, steps, n_row,
     answered_us, mav_seq, time_usec, code, seq, length, last_s) as of the ``steps`` answered
     and sent: why and value as quadlib.udp says (LEFT: ``value`` bytes in ``rx``, read
-    into ``state`` and left as answer_spline leaves them; TAIL: the step's time_usec, code,
+    into ``state`` and left as answer_leg leaves them; TAIL: the step's time_usec, code,
     seq and frame ``length``, its row at ``n_row``, its frame not counted in ``mav_seq``;
     else ``length`` is the last sent frame's, still in ``tx``); ``last_s``, the monotonic
     clock after the last step taken."""
@@ -151,8 +152,9 @@ def serve_spline(fd, rx, src, srclen, sim, clock, until_s, log, n_row, held, sta
         for j in range(udp.SOCKADDR_BYTES):
             if src[j] != sim[j]:
                 return udp.LEFT, got, steps, n_row, answered_us, mav_seq, 0, NONE, seq_held, length, last
-        status, stamp, code, seq, n = answer_spline(
-            rx[:got], state, k, inp, out, log[n_row], air, t0_us, plan_t0_us, start, duration, ramp, knots, coef, seqs,
+        status, stamp, code, seq, n = answer_leg(
+            rx[:got], state, k, inp, out, log[n_row], air, t0_us, plan_t0_us, start, duration, shape, ramp, knots, coef,
+            seqs,
             answered_us, landed_before, takeoff_leg, landing_in_mission, tilt_max, pos_err_max, time_max, tx, mav_seq,
             sysid, compid)
         if status != ANSWERED:
@@ -198,21 +200,21 @@ def warm_up() -> None:
     vals = np.zeros(13)
     vals[kernel.Q] = 1.0
     rx = bytes(tx[:wire.put_state(tx, 4000, vals, 100, simlink.IN_AIR, 0, 1, 25)])
-    ramp, knots, coef, seqs = executor.warm_up().spline
+    shape, ramp, knots, coef, seqs = executor.warm_up().compiled
     k = np.ones(kernel.GAINS + 12)
     k[kernel.LAW] = kernel.LAW_ID["smc"]
-    answer_spline(rx, np.zeros(15), k, np.zeros(kernel.N_IN), np.zeros(kernel.N_OUT), np.zeros(32), np.zeros(3),
-                  0, 0, 0.0, 1.0, ramp, knots, coef, seqs, -1, False, False, False, 1.2, 5.0, 300.0, tx, 0, 1, 1)
+    answer_leg(rx, np.zeros(15), k, np.zeros(kernel.N_IN), np.zeros(kernel.N_OUT), np.zeros(32), np.zeros(3),
+               0, 0, 0.0, 1.0, shape, ramp, knots, coef, seqs, -1, False, False, False, 1.2, 5.0, 300.0, tx, 0, 1, 1)
     if udp.AVAILABLE:   # the state from nobody it serves: the loop hands it back at once
         import socket
         with socket.socket(socket.AF_INET, socket.SOCK_DGRAM) as s:
             s.bind(("127.0.0.1", 0))
             s.setblocking(False)
             s.sendto(rx, s.getsockname())
-            serve_spline(s.fileno(), np.zeros(512, np.uint8), np.zeros(16, np.uint8), np.zeros(1, np.uint32),
+            serve_leg(s.fileno(), np.zeros(512, np.uint8), np.zeros(16, np.uint8), np.zeros(1, np.uint32),
                          np.zeros(16, np.uint8), np.zeros(2, np.int64), 0.0, np.zeros((2, 32)), 0, np.zeros(15),
                          np.zeros(15), k, np.zeros(kernel.N_IN), np.zeros(kernel.N_OUT), np.zeros(3), 0, 0, 0.0, 1.0,
-                         ramp, knots, coef, seqs, 0, -1, False, False, False, 1.2, 5.0, 300.0, tx, 0, 1, 1)
+                         shape, ramp, knots, coef, seqs, 0, -1, False, False, False, 1.2, 5.0, 300.0, tx, 0, 1, 1)
 
 
 cache_follows(__name__, kernel, backstepping, mixer, outer, pid, smc, types, vehicle_state, frames, params, gains,

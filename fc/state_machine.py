@@ -201,11 +201,11 @@ class VehicleStateMachine:
 
     def serve(self, end, fd: int, buffers, sim, until_s: float):
         """``on_frame`` for datagram after datagram received on socket ``fd``, each answered
-        in the compiled loop (Flight.serve) while the flight goes on along one spline leg and
+        in the compiled loop (Flight.serve) while the flight goes on along one leg with a compiled fill and
         nothing but the answer is due (``_answer``'s other cases: the take-off's end, another
         mission item); ``end`` as for on_frame, ``buffers`` and ``sim`` as Flight.serve takes
         them. None, having read nothing, when it cannot; else (why, value) as
-        fc.lockstep.serve_spline returns them, what it answered taken as on_frame takes it."""
+        fc.lockstep.serve_leg returns them, what it answered taken as on_frame takes it."""
         f = self.flight
         if (f is None or self.pending_reset is not None or self._sample is None or not f.serving
                 or (self.sub_mode == SUB_TAKEOFF and not f.in_mission and f.kind == "hold")

@@ -83,7 +83,7 @@ def step_breakdown(mission: Mission, controller: str, steps: int = 2000) -> dict
     simulator's period (LockstepServer, compiled in flight) split into physics (its RK4
     steps, timed again alone) and codec; the FC's decode, flight step and encode, as its loop
     runs them off a spline leg (quadlib.wire.FcEnd.parse, Flight.step_state, FcEnd.controls;
-    on one the loop makes the three one call, fc.lockstep.answer_spline, which cannot be split)."""
+    on one the loop makes the three one call, fc.lockstep.answer_leg, which cannot be split)."""
     from fc.control import ControlModel
     from fc.executor import mission_plan
     from fc.flight import Flight

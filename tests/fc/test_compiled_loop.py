@@ -1,7 +1,7 @@
 """GIVEN the flight controller's loop and the simulator's, blocking as gcs runs them (pinned
 together), each in a thread of this process on real loopback sockets of a claimed instance,
 and a ground station (gcs.link) flying the figure-8 WHEN the FC flies its path legs in its
-compiled loop (fc.lockstep.serve_spline: answered and sent without the interpreter) THEN the
+compiled loop (fc.lockstep.serve_leg: answered and sent without the interpreter) THEN the
 flight's log is the in-process loop's bit for bit, through every mission item it reaches
 there, a log that fills up mid-leg (a small first log), and the landing; the loop took most
 steps (it is what flew), handing back what was not its to do; and the simulator received

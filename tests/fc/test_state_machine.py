@@ -576,7 +576,7 @@ def test_the_hot_path_turns_down_what_on_sample_must_see(case):
 def test_the_one_call_answer_sends_the_bits_the_readable_loop_sends(items, events):
     """GIVEN a mission flown twice with the FC's frames (quadlib.wire.FcEnd) WHEN one flight
     answers each state through on_sample and the other as fc.autopilot's loop does (on_frame:
-    the whole answer in one compiled call on a spline leg, fc.lockstep.answer_spline; else
+    the whole answer in one compiled call on a spline leg, fc.lockstep.answer_leg; else
     on_state, else on_sample) — and, with ``events``, is sent elsewhere mid-flight (a goto, a
     change of speed that replans the goto because it is one, RTL) THEN both send the same
     datagrams byte for byte (commands and MAVLink sequence numbers), log the harness's rows
