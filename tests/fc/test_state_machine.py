@@ -524,7 +524,10 @@ def test_the_hot_path_answers_as_on_sample_does_and_leaves_it_what_it_cannot_ans
                 feed(telemetry.sample(sim, t_us, rng))
                 assert p.answers[-1] == p.answers[-2]
             sim.advance(telemetry.rotor_command(sim, controls), PERIOD_US * 1e-6)
-            feed(telemetry.sample(sim, t_us + PERIOD_US, rng))
+            s = telemetry.sample(sim, t_us + PERIOD_US, rng)
+            feed(s)
+            if len(kinds) % 300 == 150 and p.vehicle.flight is not None:
+                feed(s)                                   # the simulator sent it again: the same answer again
         (flight, _), = p.ended
         return p, flight, taken, turned_down
 
@@ -571,17 +574,24 @@ def test_the_hot_path_turns_down_what_on_sample_must_see(case):
         assert v.flight is None and flight.outcome is Outcome.CRASHED
 
 
+@pytest.mark.parametrize("served", [False, True], ids=["one call", "compiled loop"])
 @pytest.mark.parametrize("items, events", [(HOP, False), ("figure8", False), (HOP, True)],
                          ids=["hop", "figure-8", "hop, then goto, change of speed, RTL"])
-def test_the_one_call_answer_sends_the_bits_the_readable_loop_sends(items, events):
+def test_the_one_call_answer_sends_the_bits_the_readable_loop_sends(items, events, served):
     """GIVEN a mission flown twice with the FC's frames (quadlib.wire.FcEnd) WHEN one flight
     answers each state through on_sample and the other as fc.autopilot's loop does (on_frame:
-    the whole answer in one compiled call on a spline leg, fc.lockstep.answer_leg; else
-    on_state, else on_sample) — and, with ``events``, is sent elsewhere mid-flight (a goto, a
-    change of speed that replans the goto because it is one, RTL) THEN both send the same
-    datagrams byte for byte (commands and MAVLink sequence numbers), log the harness's rows
-    (without events), know the same leg kind at every step, the one call answers the spline
-    legs' steps, and the sample and mission progress are what on_sample leaves."""
+    the whole answer in one compiled call on a leg with a compiled fill, fc.lockstep.answer_leg;
+    else on_state, else on_sample; ``served``: first the compiled loop, VehicleStateMachine.serve,
+    over a real socket, one state at a time, what it leaves going that way) — and, with
+    ``events``, is sent elsewhere mid-flight (a goto, a change of speed that replans the goto
+    because it is one, RTL) THEN both send the same datagrams byte for byte (commands and
+    MAVLink sequence numbers), log the harness's rows (without events), know the same leg
+    kind at every step, the one call answers the legs' steps, a state sent again gets the
+    same answer again, and the sample and mission progress are what on_sample leaves."""
+    import socket
+
+    from quadlib import udp
+    from quadlib.spin import block_in_recv
     from gcs import missionfile
     from harness.closed_loop import fly_mission
     from quadlib import simlink, wire
@@ -609,6 +619,21 @@ def test_the_one_call_answer_sends_the_bits_the_readable_loop_sends(items, event
             if not loop:
                 return v.on_sample(s, p.now)
             data = simlink.encode_sample(codec, s)
+            if served:
+                simulator.sendto(data, fc_sock.getsockname())
+                r = v.serve(end, fc_sock.fileno(), buffers, sim_addr, 0.0)   # one state, then due
+                while r is not None and r[0] == udp.FULL:                    # the log grown: again
+                    r = v.serve(end, fc_sock.fileno(), buffers, sim_addr, 0.0)
+                if r is None:
+                    data = fc_sock.recv(65536)
+                elif r[0] == udp.LEFT:
+                    data = buffers[0][:r[1]].tobytes()
+                else:
+                    assert r[0] in (udp.DUE, udp.TAIL), r
+                    fused.append(v.answered_us)
+                    if r[0] == udp.DUE:            # answered and sent, on the socket
+                        p.answers.append(simulator.recv(65536))
+                    return
             found, stamp, answered = v.on_frame(data, end, p.now)
             assert found == 1 and stamp == s.time_usec
             if answered:
@@ -631,9 +656,20 @@ def test_the_one_call_answer_sends_the_bits_the_readable_loop_sends(items, event
             if events and len(kinds) == 1600:
                 assert p.vehicle.set_mode(SUB_RTL)
             sim.advance(telemetry.rotor_command(sim, controls), PERIOD_US * 1e-6)
-            feed(telemetry.sample(sim, t_us + PERIOD_US, rng))
+            s = telemetry.sample(sim, t_us + PERIOD_US, rng)
+            feed(s)
+            if len(kinds) % 300 == 150 and p.vehicle.flight is not None:
+                feed(s)                                   # the simulator sent it again: the same answer again
         (flight, _), = p.ended
         return p, flight, fused, kinds
+
+    simulator, fc_sock = socket.socket(socket.AF_INET, socket.SOCK_DGRAM), socket.socket(socket.AF_INET, socket.SOCK_DGRAM)
+    for sock in (simulator, fc_sock):
+        sock.bind(("127.0.0.1", 0))
+    block_in_recv(fc_sock, 0.5)
+    sim_addr = udp.sockaddr(*simulator.getsockname())
+    buffers = (np.zeros(65536, np.uint8), np.zeros(16, np.uint8), np.zeros(1, np.uint32), np.zeros(2, np.int64),
+               np.zeros(15))
 
     plain, plain_flight, _, plain_kinds = fly(loop=False)
     fast, fast_flight, fused, fast_kinds = fly(loop=True)
