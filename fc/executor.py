@@ -73,17 +73,20 @@ SPLINE, TAKEOFF, LAND, HOLD = range(4)
 _NO_KNOTS, _NO_COEF = np.zeros(1), np.zeros((1, 3, 4))
 
 
-def _compiled(shape: int, constants, seq: int) -> tuple:
+def _compiled(shape: int, constants, seq: int) -> tuple | None:
     """Leg.compiled for a leg of one ``shape`` flying mission item ``seq``: (shape, its seven
-    constants, knots, coefficients, seqs) as fc.lockstep takes a spline's."""
+    constants, knots, coefficients, seqs) as fc.lockstep takes a spline's; None unless every
+    constant is a Python float or int (the fill computes in float64, the leg's fn in the
+    constants' own type: a numpy float32 start would round otherwise)."""
+    if not all(isinstance(v, (float, int)) and not isinstance(v, bool) for v in constants):
+        return None
     c = tuple(float(v) for v in constants)
     return shape, c + (0.0,) * (7 - len(c)), _NO_KNOTS, _NO_COEF, np.array([seq], np.int64)
 
 
 def _hold(point, duration, seq, kind="hold") -> Leg:
     p = tuple(point)
-    return Leg(duration, lambda tau: (p, ZERO, ZERO, ZERO, ZERO), seq, kind, p,
-               compiled=_compiled(HOLD, p, seq) if all(isinstance(v, float) for v in p) else None)
+    return Leg(duration, lambda tau: (p, ZERO, ZERO, ZERO, ZERO), seq, kind, p, compiled=_compiled(HOLD, p, seq))
 
 
 def _takeoff(start, altitude, speed, seq) -> Leg:
@@ -238,16 +241,19 @@ def _land_fill(tau, c, buf, at):
 @njit(cache=True)
 def leg_fill(shape, tau, ramp, knots, coef, buf, at):
     """The reference of a leg of ``shape`` at its time tau into buf[at:at + 15] (its fill's,
-    or its fn's, values); returns how many knots lie at or before the point (0 off a spline)."""
+    or its fn's, values); returns how many knots lie at or before the point (0 off a spline),
+    or −1, buf untouched, for a shape it does not know."""
     if shape == SPLINE:
         return _spline_fill(tau, ramp, knots, coef, buf, at)
     if shape == TAKEOFF:
         _takeoff_fill(tau, ramp, buf, at)
     elif shape == LAND:
         _land_fill(tau, ramp, buf, at)
-    else:
+    elif shape == HOLD:
         for j in range(15):
             buf[at + j] = ramp[j] if j < 3 else 0.0
+    else:
+        return -1
     return 0
 
 

@@ -115,6 +115,8 @@ def answer_leg(rx, state, k, inp, out, row, air, t0_us, plan_t0_us, start, durat
     if duration < leg_tau:
         leg_tau = duration
     passed = executor.leg_fill(shape, leg_tau, ramp, knots, coef, inp, kernel.RPOS)
+    if passed < 0:   # a shape it does not know: nothing written, Python's to answer
+        return PARSED, stamp, NONE, -1, 0
     seq = seqs[min(passed, len(seqs) - 1)]
     t = (stamp - t0_us) * 1e-6
     code = period_judged(k, inp, out, row, t, float(seq), state, air, False, landed, takeoff_leg, landing_in_mission,

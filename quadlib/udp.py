@@ -14,6 +14,7 @@ controls-sized answer): a round trip between two such loops 15.2–16.4 µs, bet
 loops (``socket.recvfrom``/``sendto``) 19.4–20.0 µs."""
 from __future__ import annotations
 
+import errno
 import socket
 import struct
 
@@ -22,7 +23,8 @@ import numpy as np
 from quadlib.jit import COMPILED, njit
 
 SOCKADDR_BYTES = 16   # struct sockaddr_in
-# why a compiled lockstep loop (sitl.kernel.lockstep_serve, fc.lockstep.serve_spline) came
+_EINTR = errno.EINTR
+# why a compiled lockstep loop (sitl.kernel.lockstep_serve, fc.lockstep.serve_leg) came
 # back: a datagram it leaves to the interpreter; a failed receive (a timeout is EAGAIN) or
 # send, with the errno; its time is up; a step taken whose bookkeeping is the interpreter's
 # (the FC's: an ending, another mission item); no room left (the FC's log)
@@ -92,9 +94,16 @@ if AVAILABLE:
 
     @njit(cache=True)
     def send(fd, buf, size, addr):
-        """``buf[:size]`` to ``addr`` (16 bytes): the bytes sent, or minus errno."""
-        sent = _sendto(fd, buf, size, addr)
-        return sent if sent >= 0 else -_errno()
+        """``buf[:size]`` to ``addr`` (16 bytes): the bytes sent, or minus errno; a send a
+        signal interrupted is tried again, as CPython's sendto does (PEP 475). A receive is
+        not: its caller goes back to the interpreter, whose signal handlers then run."""
+        while True:
+            sent = _sendto(fd, buf, size, addr)
+            if sent >= 0:
+                return sent
+            e = _errno()
+            if e != _EINTR:
+                return -e
 
     @njit(cache=True)
     def monotonic(ts):

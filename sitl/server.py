@@ -49,6 +49,8 @@ class LockstepServer:
         self.vehicle, self.sock, self.opt, self.log = vehicle, sock, options, log
         self.period_us = round(1e6 / options.control_hz)
         self.mav = simlink.new_mavlink(simlink.SIM_SYSTEM_ID, simlink.SIM_COMPONENT_ID)
+        # refusals to a stranger count their own sequence: the driver's frames keep theirs unbroken
+        self._stranger_mav = simlink.new_mavlink(simlink.SIM_SYSTEM_ID, simlink.SIM_COMPONENT_ID)
         self.counts: Counter = Counter()
         self._warned: set = set()
         self._loss = random.Random(options.loss_seed)
@@ -96,11 +98,11 @@ class LockstepServer:
                 self._last_state = encoded
             else:
                 s = telemetry.sample(self.vehicle, self.t_us, self.noise)
-                self._last_state = simlink.encode_sample(self.mav, s)
-                if s.crashed and not self._crash_reported:
+                if s.crashed and not self._crash_reported:   # told before the state, numbered before it too
                     self._crash_reported = True
                     speed = getattr(self.vehicle, "impact_speed_m_s", float("nan"))
                     self._statustext(2, f"SIM: crash at t={self.t_us / 1e6:.3f}s, impact {speed:.1f} m/s")
+                self._last_state = simlink.encode_sample(self.mav, s)
             self._pace()
         self._send(self._last_state)
 
@@ -155,8 +157,8 @@ class LockstepServer:
             if msg.get_type() == "COMMAND_LONG":
                 from pymavlink.dialects.v20 import common as m
                 try:
-                    self.sock.sendto(simlink.packed(self.mav, self.mav.command_ack_encode(msg.command,
-                                                                                          m.MAV_RESULT_DENIED)), addr)
+                    mav = self._stranger_mav
+                    self.sock.sendto(simlink.packed(mav, mav.command_ack_encode(msg.command, m.MAV_RESULT_DENIED)), addr)
                 except OSError:
                     pass
 

@@ -3,7 +3,8 @@ together), each in a thread of this process on real loopback sockets of a claime
 and a ground station (gcs.link) flying the figure-8 WHEN the FC flies its path legs in its
 compiled loop (fc.lockstep.serve_leg: answered and sent without the interpreter) THEN the
 flight's log is the in-process loop's bit for bit, through every mission item it reaches
-there, a log that fills up mid-leg (a small first log), and the landing; the loop took most
+there, a log that fills up mid-leg (a small first log), and the landing, the simulator's loop
+compiled too or not; the loop took most
 steps (it is what flew), handing back what was not its to do; and the simulator received
 the answers the interpreter's loop sends, their MAVLink sequence unbroken."""
 from __future__ import annotations
@@ -33,9 +34,9 @@ from tests.paths import ROOT
 pytestmark = pytest.mark.skipif(not udp.AVAILABLE, reason="the compiled loops need numba's JIT")
 
 
-@pytest.mark.parametrize("log_rows", [flight_module.LOG_ROWS, 1000])
-def fly(tmp_path, instance, serving: bool):
-    """(summary, log, serve's answers, rows each serve took, what the simulator received)."""
+def fly(tmp_path, instance, serving: bool, sim_serving: bool = False):
+    """(summary, log, serve's answers, rows each serve took, what the simulator received:
+    with ``sim_serving``, its own loop compiled too, as gcs runs it, nothing is recorded)."""
     fc_warm_up()       # as each process does before it binds: no flight waits on the compiler
     sim_kernel.warm_up()
     mission = load(ROOT / "missions" / "figure8.yaml")
@@ -45,7 +46,7 @@ def fly(tmp_path, instance, serving: bool):
     sim = LockstepServer(SimVehicle(params, start_position_m=frames.pos_ned_to_enu(*mission.start_ned),
                                     start_yaw_rad=0.0), sim_sock, ServerOptions(spin_s=0.0),
                          log=open("/dev/null", "w"))
-    sim._serving = False     # every datagram through handle_datagram, recorded
+    sim._serving = sim_serving     # else every datagram through handle_datagram, recorded
     received = []
     handle = sim.handle_datagram
     sim.handle_datagram = lambda data, addr: received.append(data) or handle(data, addr)
@@ -108,6 +109,8 @@ def test_the_fcs_compiled_loop_flies_the_in_process_loops_bits(tmp_path, instanc
     assert {udp.LEFT, udp.DUE, udp.TAIL} <= set(calls)  # a take-off/landing state, chores, an item reached
     assert (udp.FULL in calls) == (log_rows < steps)
     if log_rows < steps:
+        both = fly(tmp_path / "both", instance, True, sim_serving=True)   # as gcs runs a pair
+        assert both[0]["outcome"] == "COMPLETED" and np.array_equal(both[1], expected)
         return
     plain = fly(tmp_path / "plain", instance, False)
     assert plain[2] == [] and np.array_equal(plain[1], expected)

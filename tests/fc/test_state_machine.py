@@ -524,10 +524,7 @@ def test_the_hot_path_answers_as_on_sample_does_and_leaves_it_what_it_cannot_ans
                 feed(telemetry.sample(sim, t_us, rng))
                 assert p.answers[-1] == p.answers[-2]
             sim.advance(telemetry.rotor_command(sim, controls), PERIOD_US * 1e-6)
-            s = telemetry.sample(sim, t_us + PERIOD_US, rng)
-            feed(s)
-            if len(kinds) % 300 == 150 and p.vehicle.flight is not None:
-                feed(s)                                   # the simulator sent it again: the same answer again
+            feed(telemetry.sample(sim, t_us + PERIOD_US, rng))
         (flight, _), = p.ended
         return p, flight, taken, turned_down
 

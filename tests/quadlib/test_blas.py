@@ -69,9 +69,10 @@ def test_each_process_asks_for_the_haswell_kernels_numpys_avx2_loops_and_one_thr
     assert avx512_loops(got) == []
     alone = loaded("import numpy")
     assert got["tasks"] == 1, got   # no helper thread at all
-    if os.cpu_count() > 1:   # the control: left to itself each OpenBLAS starts a helper thread per further CPU
-        assert set(alone["threads"].values()) == {os.cpu_count()}, alone
-        assert alone["tasks"] == 1 + (os.cpu_count() - 1) * len(alone["threads"]), alone
+    cpus = len(os.sched_getaffinity(0))   # what OpenBLAS counts: the CPUs this process may run on
+    if cpus > 1:   # the control: left to itself each OpenBLAS starts a helper thread per further CPU
+        assert set(alone["threads"].values()) == {cpus}, alone
+        assert alone["tasks"] == 1 + (cpus - 1) * len(alone["threads"]), alone
     if AVX512:   # left to itself numpy takes AVX-512 loops here, OpenBLAS its SkylakeX kernels
         assert avx512_loops(alone) and "Haswell" not in alone["cores"].values(), alone
 
@@ -94,7 +95,7 @@ def test_a_users_own_settings_stand():
                  OPENBLAS_NUM_THREADS="2")
     assert got["env"] == {"OPENBLAS_CORETYPE": "Sandybridge", "NPY_DISABLE_CPU_FEATURES": "X86_V3",
                           "OPENBLAS_NUM_THREADS": "2"}
-    assert set(got["threads"].values()) == {2}
+    assert set(got["threads"].values()) == {min(2, len(os.sched_getaffinity(0)))}   # OpenBLAS caps it at the CPUs
     if CAN_PIN:
         assert set(got["cores"].values()) == {"Sandybridge"}
 

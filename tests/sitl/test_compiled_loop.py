@@ -20,7 +20,7 @@ import pytest
 
 from quadlib import simlink, udp
 from quadlib.vehicle import load_vehicle
-from sitl.server import SERVE_S, LockstepServer, ServerOptions
+from sitl.server import LockstepServer, ServerOptions
 from sitl.world import SimVehicle
 from tests.sitl.test_compiled_period import commands
 
@@ -30,11 +30,15 @@ P = load_vehicle()
 STEPS = 700
 
 
-def _states(sock, mav):
-    """The next datagram holding the state (heartbeats, sent by the clock, are skipped) and its stamp."""
+def _states(sock, mav, seen=None):
+    """The next datagram holding the state (heartbeats, sent by the clock, are skipped) and its
+    stamp; every datagram's frames' MAVLink sequence numbers appended to ``seen``, if given
+    (a state sent again, the same bytes, once)."""
     while True:
         data = sock.recv(65536)
         msgs, _ = simlink.parse_datagram(mav, data)
+        if seen is not None and all(data != d for d, _ in seen[-8:]):
+            seen.append((data, [m.get_seq() for m in msgs]))
         odo = [m for m in msgs if m.get_type() == "ODOMETRY"]
         if odo:
             return data, odo[0].time_usec
@@ -58,10 +62,10 @@ def fly(serving: bool):
         s.settimeout(10.0)
     peer = srv_sock.getsockname()
     fc_mav, rx_mav = simlink.new_mavlink(1, 1), simlink.new_mavlink(255, 190)
-    got = []
+    got, seen = [], []
     try:
         fc.sendto(bytes(fc_mav.heartbeat_encode(2, 12, 0, 0, 0).pack(fc_mav)), peer)
-        data, stamp = _states(fc, rx_mav)
+        data, stamp = _states(fc, rx_mav, seen)
         got.append(data)
         for k in range(STEPS):
             c = (1.0,) * 4 if 430 <= k < 480 else commands(k)
@@ -77,10 +81,10 @@ def fly(serving: bool):
                                                                  246, 0, 1, 0, 0, 0, 0, 0, 0).pack(fc_mav)), peer)
                 refusal, _ = simlink.parse_datagram(rx_mav, stranger.recv(65536))
                 assert [m.get_type() for m in refusal] == ["COMMAND_ACK"] and refusal[0].result == 2   # MAV_RESULT_DENIED
-            data, stamp = _states(fc, rx_mav)
+            data, stamp = _states(fc, rx_mav, seen)
             got.append(data)
             if k == 300:   # silence: the state comes again after the resend timeout, unchanged
-                again, same = _states(fc, rx_mav)
+                again, same = _states(fc, rx_mav, seen)
                 assert again == data and same == stamp
     finally:
         srv.running = False
@@ -89,6 +93,8 @@ def fly(serving: bool):
             s.close()
     assert not thread.is_alive()
     counts = {k: v for k, v in srv.counts.items() if k != "resent"}   # resends follow the wall clock
+    seqs = [q for _, frame_seqs in seen for q in frame_seqs]   # a refusal to the stranger takes none of them
+    assert all((b - a) % 256 == 1 for a, b in zip(seqs, seqs[1:])), [(k, seqs[k], seqs[k + 1]) for k in range(len(seqs) - 1) if (seqs[k + 1] - seqs[k]) % 256 != 1][:5]
     return got, srv.vehicle.x.copy(), srv.vehicle.contact, counts, srv.mav.seq, len(served), srv.counts["resent"]
 
 
@@ -103,10 +109,12 @@ def test_the_compiled_loop_sends_the_interpreters_bytes_and_counts_the_same_even
     assert 0 < fast[5] < STEPS // 4 and plain[5] == 0
 
 
-def test_a_signal_ends_the_compiled_loop_while_it_serves_a_flight(instance):
+def test_a_signal_ends_the_compiled_loop_while_it_waits_in_a_flight(instance):
     """``python -m sitl --cpu 0`` (blocking, as gcs pins it) driven step after step by this
-    test: SIGTERM arrives while the loop is compiled, and the process is gone within its bound."""
-    sim = subprocess.Popen([sys.executable, "-m", "sitl", "--instance", str(instance), "--cpu", "0"],
+    test, then left waiting for the next controls inside the compiled loop (its resend
+    timeout 5 s): SIGTERM interrupts the wait, and the process is gone well before it ends."""
+    sim = subprocess.Popen([sys.executable, "-m", "sitl", "--instance", str(instance), "--cpu", "0",
+                            "--resend-ms", "5000"],
                            stdout=subprocess.DEVNULL, stderr=subprocess.PIPE, text=True)
     fc = socket.socket(socket.AF_INET, socket.SOCK_DGRAM)
     fc.bind(("127.0.0.1", 0))
@@ -123,20 +131,12 @@ def test_a_signal_ends_the_compiled_loop_while_it_serves_a_flight(instance):
             except (TimeoutError, ConnectionRefusedError):
                 assert time.monotonic() < deadline and sim.poll() is None, sim.stderr.read()
         fc.settimeout(10.0)
-        steps, stopped_at = 0, None
-        while True:
+        for steps in range(1, 2001):   # lift-off and a climb: the compiled loop serves them
             fc.sendto(simlink.encode_controls(mav, stamp, (0.8,) * 4), peer)
-            try:
-                _, stamp = _states(fc, rx)
-            except (TimeoutError, ConnectionRefusedError, OSError):
-                break
-            steps += 1
-            if steps == 2000:
-                stopped_at = time.monotonic()
-                sim.send_signal(signal.SIGTERM)
-                fc.settimeout(0.2)   # it answers until its loop ends, then is silent
-            if stopped_at and time.monotonic() - stopped_at > 5:
-                break
+            _, stamp = _states(fc, rx)
+        time.sleep(0.3)                # it waits in recvfrom for controls that do not come
+        stopped_at = time.monotonic()
+        sim.send_signal(signal.SIGTERM)
         sim.wait(timeout=10)
         took = time.monotonic() - stopped_at
     finally:
@@ -144,5 +144,5 @@ def test_a_signal_ends_the_compiled_loop_while_it_serves_a_flight(instance):
         if sim.poll() is None:
             sim.kill()
             sim.wait()
-    assert sim.returncode == 0 and steps >= 2000
-    assert took < SERVE_S + 0.5, f"{took:.3f} s from SIGTERM to exit"
+    assert sim.returncode == 0 and steps == 2000
+    assert took < 1.0, f"{took:.3f} s from SIGTERM to exit (the wait's timeout is 5 s)"
