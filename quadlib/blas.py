@@ -30,8 +30,9 @@ are 2 × 2 to 12 × 12, and a threaded OpenBLAS wakes its helper threads for som
 about 0.1 s before they sleep: an FC's helper took 2.7 s of CPU in 25 figure-8 flights on one
 pair (15.9 s, session 15), on the CPU the other pair of a two-worker campaign flies on, since
 only the main thread is pinned. How many threads split a product can also change its last
-bits, and that number would be the machine's core count. ``threads()`` reads each loaded
-OpenBLAS's own count."""
+bits, and that number would be the machine's core count. OpenBLAS reads this variable before
+``OMP_NUM_THREADS`` and ``GOTO_NUM_THREADS``, so a user's value of those is overridden; one
+of ``OPENBLAS_NUM_THREADS`` stands. ``threads()`` reads each loaded OpenBLAS's own count."""
 from __future__ import annotations
 
 import os
