@@ -63,11 +63,13 @@ class Dashboard:
 def watched(mission, tmp_path_factory):
     """The one-worker optuna-tpe campaign, recorded in sqlite and polled by the dashboard as it flies:
     (its folder, the trial counts the dashboard showed while it ran, the dashboard's trials at the end).
-    Once its first trial is in the trial log the campaign is held (SIGSTOP) until the dashboard has
+    Once its first trial is in the storage the campaign is held (SIGSTOP) until the dashboard has
     shown it, at most 30 s, and its trials at the end are read until the dashboard shows all
     twelve, at most 15 s: the dashboard re-reads a study's trials at most every 2 s (its own
     cache), and on a fast machine the twelve missions are flown in about that (session 14: it
-    showed 0 throughout; once, 9 of 12 just after the end)."""
+    showed 0 throughout; once, 9 of 12 just after the end). Held once the trial log had one, as
+    until session 15, it could be held between the log and the storage: the dashboard showed 0
+    for the 30 s, then all twelve (the missions three times faster)."""
     import optuna
 
     tmp = tmp_path_factory.mktemp("watched")
@@ -78,7 +80,10 @@ def watched(mission, tmp_path_factory):
         proc = tune(mission, tmp / "tpe", "--optimizer", "optuna-tpe", *BUDGET, "--workers", "1",
                     "--storage", f"sqlite:///{db}", wait=False)
         seen = []
-        wait_for_trials(tmp / "tpe", 1)
+        stored, end = optuna.storages.RDBStorage(f"sqlite:///{db}"), time.monotonic() + 120
+        while time.monotonic() < end and not any(st.n_trials for st in optuna.get_all_study_summaries(
+                stored, include_best_trial=False)):
+            time.sleep(0.02)
         proc.send_signal(signal.SIGSTOP)
         try:
             end = time.monotonic() + 30
