@@ -151,9 +151,8 @@ def serve_leg(fd, rx, src, srclen, sim, clock, until_s, log, n_row, held, state,
         got = udp.recv(fd, rx, src, srclen)
         if got < 0:
             return udp.RECV_FAILED, -got, steps, n_row, answered_us, mav_seq, 0, NONE, seq_held, length, last
-        for j in range(udp.SOCKADDR_BYTES):
-            if src[j] != sim[j]:
-                return udp.LEFT, got, steps, n_row, answered_us, mav_seq, 0, NONE, seq_held, length, last
+        if not udp.same(src, sim):
+            return udp.LEFT, got, steps, n_row, answered_us, mav_seq, 0, NONE, seq_held, length, last
         status, stamp, code, seq, n = answer_leg(
             rx[:got], state, k, inp, out, log[n_row], air, t0_us, plan_t0_us, start, duration, shape, ramp, knots, coef,
             seqs,
@@ -208,11 +207,7 @@ def warm_up() -> None:
     answer_leg(rx, np.zeros(15), k, np.zeros(kernel.N_IN), np.zeros(kernel.N_OUT), np.zeros(32), np.zeros(3),
                0, 0, 0.0, 1.0, shape, ramp, knots, coef, seqs, -1, False, False, False, 1.2, 5.0, 300.0, tx, 0, 1, 1)
     if udp.AVAILABLE:   # the state from nobody it serves: the loop hands it back at once
-        import socket
-        with socket.socket(socket.AF_INET, socket.SOCK_DGRAM) as s:
-            s.bind(("127.0.0.1", 0))
-            s.setblocking(False)
-            s.sendto(rx, s.getsockname())
+        with udp.looped(rx) as s:
             serve_leg(s.fileno(), np.zeros(512, np.uint8), np.zeros(16, np.uint8), np.zeros(1, np.uint32),
                          np.zeros(16, np.uint8), np.zeros(2, np.int64), 0.0, np.zeros((2, 32)), 0, np.zeros(15),
                          np.zeros(15), k, np.zeros(kernel.N_IN), np.zeros(kernel.N_OUT), np.zeros(3), 0, 0, 0.0, 1.0,

@@ -14,6 +14,7 @@ controls-sized answer): a round trip between two such loops 15.2–16.4 µs, bet
 loops (``socket.recvfrom``/``sendto``) 19.4–20.0 µs."""
 from __future__ import annotations
 
+import contextlib
 import errno
 import socket
 import struct
@@ -106,6 +107,14 @@ if AVAILABLE:
                 return -e
 
     @njit(cache=True)
+    def same(a, b):
+        """Whether two addresses (16 bytes each) are one."""
+        for j in range(SOCKADDR_BYTES):
+            if a[j] != b[j]:
+                return False
+        return True
+
+    @njit(cache=True)
     def monotonic(ts):
         """Seconds on CLOCK_MONOTONIC, as time.monotonic() reads them (``ts``: two int64)."""
         _clock_monotonic(ts)
@@ -124,14 +133,26 @@ def address(addr: np.ndarray) -> tuple[str, int]:
     return socket.inet_ntoa(raw[4:8]), struct.unpack("!H", raw[2:4])[0]
 
 
-def warm_up() -> None:
-    """Compile (or load from numba's cache) the three calls."""
-    if not AVAILABLE:
-        return
+@contextlib.contextmanager
+def looped(datagram: bytes | None = None):
+    """A non-blocking UDP socket on a free loopback port, ``datagram`` (if given) waiting in
+    it, sent from itself: a compiled loop's warm-up receives it from an address it does not
+    serve and hands it back at once."""
     with socket.socket(socket.AF_INET, socket.SOCK_DGRAM) as s:
         s.bind(("127.0.0.1", 0))
         s.setblocking(False)
+        if datagram is not None:
+            s.sendto(datagram, s.getsockname())
+        yield s
+
+
+def warm_up() -> None:
+    """Compile (or load from numba's cache) the calls."""
+    if not AVAILABLE:
+        return
+    with looped() as s:
         buf, addr = np.zeros(64, np.uint8), sockaddr(*s.getsockname())
         send(s.fileno(), buf, 1, addr)
         recv(s.fileno(), buf, addr, np.zeros(1, np.uint32))
+        same(addr, addr)
     monotonic(np.zeros(2, np.int64))

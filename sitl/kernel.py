@@ -113,9 +113,8 @@ def lockstep_serve(fd, rx, src, srclen, driver, t_us, period_us, x, consts, wind
         got = udp.recv(fd, rx, src, srclen)
         if got < 0:
             return RECV_FAILED, -got, steps, t_us, seq, size, last
-        for j in range(udp.SOCKADDR_BYTES):
-            if src[j] != driver[j]:
-                return LEFT, got, steps, t_us, seq, size, last
+        if not udp.same(src, driver):
+            return LEFT, got, steps, t_us, seq, size, last
         code, length = lockstep_step(rx[:got], t_us, period_us, x, consts, wind, h, n, tx, seq, sysid, compid)
         if code != STEPPED:
             return LEFT, got, steps, t_us, seq, size, last
@@ -148,11 +147,7 @@ def warm_up() -> None:
     consts[Slot.omega_max] = 1.0
     lockstep_step(bytes(12), 0, 4000, x, consts, np.zeros(3), 0.001, 1, np.zeros(512, np.uint8), 0, 1, 25)
     if udp.AVAILABLE:   # one datagram from nobody it serves: the loop hands it back at once
-        import socket
-        with socket.socket(socket.AF_INET, socket.SOCK_DGRAM) as s:
-            s.bind(("127.0.0.1", 0))
-            s.setblocking(False)
-            s.sendto(bytes(12), s.getsockname())
+        with udp.looped(bytes(12)) as s:
             lockstep_serve(s.fileno(), np.zeros(64, np.uint8), np.zeros(16, np.uint8), np.zeros(1, np.uint32),
                            np.zeros(16, np.uint8), 0, 4000, x, consts, np.zeros(3), 0.001, 1, np.zeros(512, np.uint8),
                            0, 1, 25, np.zeros(2, np.int64), 0.0)
