@@ -93,20 +93,24 @@ def _takeoff(start, altitude, speed, seq) -> Leg:
     x0, y0, z0 = start
     dz = altitude - z0
     T = max(abs(dz) / speed, 1.0)
+    c = (T, x0, y0, z0, dz, 2.0, 3.0)
+    return Leg(T, _read_in_python(_takeoff_fill, c), seq, "takeoff", (x0, y0, altitude),
+               compiled=_compiled(TAKEOFF, c, seq))
+
+
+def _read_in_python(fill, c):
+    """A leg's fn(tau) → (pos, vel, acc, jerk, snap) from the text of its compiled ``fill``
+    (_takeoff_fill, _land_fill) run by the interpreter: the shape's expressions are written
+    once, compiled for the FC's answer (leg_fill) and read as Python here, for Plan.reference
+    and the readable path (tests/fc/test_executor_compiled.py holds the two to the same bits)."""
+    text = getattr(fill, "py_func", fill)   # numba's dispatcher keeps the Python function
 
     def fn(tau):
-        u = min(max(tau / T, 0.0), 1.0)
-        s = u ** 3 * (10 - 15 * u + 6 * u * u)
-        ds = 30 * u * u * (1 - u) ** 2 / T
-        dds = 60 * u * (1 - u) * (1 - 2 * u) / (T * T)
-        if 0.0 <= tau < T:     # the quintic's own s⃛, s⁗; the hold after it has none
-            d3s = (60 - 360 * u + 360 * u * u) / (T * T * T)
-            d4s = (720 * u - 360) / (T * T * T * T)
-        else:
-            d3s = d4s = 0.0
-        return ((x0, y0, z0 + dz * s), (0.0, 0.0, dz * ds), (0.0, 0.0, dz * dds), (0.0, 0.0, dz * d3s),
-                (0.0, 0.0, dz * d4s))
-    return Leg(T, fn, seq, "takeoff", (x0, y0, altitude), compiled=_compiled(TAKEOFF, (T, x0, y0, z0, dz, 2.0, 3.0), seq))
+        b = np.empty(15)
+        text(tau, c, b, 0)
+        v = b.tolist()
+        return tuple(v[0:3]), tuple(v[3:6]), tuple(v[6:9]), tuple(v[9:12]), tuple(v[12:15])
+    return fn
 
 
 def _ramp_profile(length, speed, accel):
@@ -200,10 +204,12 @@ def _spline_fill(tau, ramp, knots, coef, buf, at):
 
 @njit(cache=True)
 def _takeoff_fill(tau, c, buf, at):
-    """_takeoff's fn(tau) into buf[at:at + 15], the same expressions (c: T, x0, y0, z0, dz,
-    2.0, 3.0). Python's ``**`` is libm's pow, and so is math.pow here, but for a constant
-    exponent: LLVM makes pow(x, 2.0) x * x, which differs from libm's in 79 of 100,000 x in
-    [0, 1] — the exponents come in with the constants."""
+    """A take-off's reference at tau into buf[at:at + 15] (c: T, x0, y0, z0, dz, 2.0, 3.0): the
+    quintic s(u) = u³ (10 − 15u + 6u²), u = τ/T, its derivatives (s⃛, s⁗ only during it; the
+    hold after it has none), along z. Its powers are libm's pow, as Python's ``**`` (the
+    readable text before session 15) and math.pow are, compiled too only because the exponents
+    come in with the constants: LLVM makes pow(x, 2.0) x * x, which differs from libm's in
+    79 of 100,000 x in [0, 1]."""
     T, x0, y0, z0, dz, two, three = c
     u = types.fmin(types.fmax(tau / T, 0.0), 1.0)
     s = math.pow(u, three) * (10 - 15 * u + 6 * u * u)
@@ -221,7 +227,8 @@ def _takeoff_fill(tau, c, buf, at):
 
 @njit(cache=True)
 def _land_fill(tau, c, buf, at):
-    """_land's fn(tau) into buf[at:at + 15], the same expressions (c: speed, Ta, x0, y0, z0)."""
+    """A landing's reference at tau into buf[at:at + 15] (c: speed, Ta, x0, y0, z0): the
+    raised-cosine speed-up to ``speed`` over Ta, then a constant descent, down z."""
     speed, Ta, x0, y0, z0 = c[0], c[1], c[2], c[3], c[4]
     if tau < Ta:
         s = speed / 2 * (tau - Ta / math.pi * math.sin(math.pi * tau / Ta))
@@ -312,20 +319,9 @@ def warm_up() -> Leg:
 def _land(start, speed, accel, seq) -> Leg:
     x0, y0, z0 = start
     Ta = math.pi * speed / (2 * accel)
-
-    def fn(tau):
-        if tau < Ta:
-            s = speed / 2 * (tau - Ta / math.pi * math.sin(math.pi * tau / Ta))
-            v = speed / 2 * (1 - math.cos(math.pi * tau / Ta))
-            a = speed * math.pi / (2 * Ta) * math.sin(math.pi * tau / Ta)
-            w = math.pi / Ta
-            j = speed * math.pi / (2 * Ta) * w * math.cos(w * tau)
-            sn = -speed * math.pi / (2 * Ta) * w * w * math.sin(w * tau)
-        else:
-            s, v, a = speed * Ta / 2 + speed * (tau - Ta), speed, 0.0
-            j = sn = 0.0
-        return (x0, y0, z0 - s), (0.0, 0.0, -v), (0.0, 0.0, -a), (0.0, 0.0, -j), (0.0, 0.0, -sn)
-    return Leg(math.inf, fn, seq, "land", (x0, y0, -math.inf), compiled=_compiled(LAND, (speed, Ta, x0, y0, z0), seq))
+    c = (speed, Ta, x0, y0, z0)
+    return Leg(math.inf, _read_in_python(_land_fill, c), seq, "land", (x0, y0, -math.inf),
+               compiled=_compiled(LAND, c, seq))
 
 
 @dataclass
