@@ -267,9 +267,12 @@ def test_mavproxy_gets_its_parameters_within_3_s_lists_and_fetches_a_flight_log_
     print(f"MAVProxy with ftp: {received[0][1]!r} {ready_s:.2f} s after it detected the vehicle")
     assert ready_s <= 3.0, text
     assert "(ftp)" not in received[0][1]                 # over the parameter protocol, not FTP
-    # MAVProxy's debug 2 prints each reply: its OpenFileRO of @PARAM/param.pck got NAK FileNotFound (10)
+    # MAVProxy's debug 2 prints each request and reply: its OpenFileRO of @PARAM/param.pck got NAK FileNotFound (10)
+    # at once, not after its retries time out. Timed from the request, not from the vehicle's detection: when
+    # MAVProxy asks is its own scheduling (a clean-clone CI run under load asked 1.006 s after detection)
+    asked = [t for t, line in lines if re.search(r"> OP seq:\d+ sess:\d+ opcode:4 req_opcode:0 .*", line)]
     refused = [t for t, line in lines if re.search(r"< OP seq:\d+ sess:\d+ opcode:129 req_opcode:4 .* \[10\]", line)]
-    assert refused and refused[0] - detected < 1.0, text
+    assert asked and refused and 0 <= refused[0] - asked[0] < 1.0, text
     assert re.search(rf"\sflight-0001.npy\t{log.stat().st_size}$", text, re.MULTILINE), text
     assert re.search(rf"\sflight-0001.json\t{log.with_suffix('.json').stat().st_size}$", text, re.MULTILINE), text
     assert got.read_bytes() == log.read_bytes()
