@@ -14,11 +14,24 @@ from quadlib.flightlog import COL  # noqa: E402
 from quadlib.indices import INDEX_NAMES  # noqa: E402
 
 
-def _save(fig, out: Path) -> Path:
-    fig.tight_layout()
+def _save(fig, out: Path, margins: dict | None = None) -> Path:
+    """``margins``: the figure's fixed subplot parameters (fig.subplots_adjust), else
+    matplotlib's tight layout, which draws the whole figure once more to measure it (a third of
+    a flight figure's time; tests/gcs/test_plots.py checks that the fixed ones clip no text)."""
+    if margins is None:
+        fig.tight_layout()
+    else:
+        fig.subplots_adjust(**margins)
     fig.savefig(out, dpi=110)
     plt.close(fig)
     return out
+
+
+# the flight figures' fixed margins (_save): what tight_layout chose for a figure-8, with room
+# for wider tick labels (a diverged flight's cumulative indices, millimetre errors)
+PATH_MARGINS = dict(left=0.02, right=0.98, bottom=0.04, top=0.93)
+ERRORS_MARGINS = dict(left=0.13, right=0.98, bottom=0.085, top=0.945, hspace=0.11)
+INDICES_MARGINS = dict(left=0.08, right=0.98, bottom=0.1, top=0.94, wspace=0.24, hspace=0.18)
 
 
 def _cols(data, *names):
@@ -41,7 +54,7 @@ def path_3d(flights: dict, out: Path) -> Path:
     ax.set_zlabel("z (m, up)")
     ax.set_title("Figure-8: path against the reference")
     ax.legend(loc="upper left")
-    return _save(fig, out)
+    return _save(fig, out, PATH_MARGINS)
 
 
 def errors(flights: dict, out: Path, title: str = "Tracking errors (paper Figs. 5–7)") -> Path:
@@ -55,7 +68,7 @@ def errors(flights: dict, out: Path, title: str = "Tracking errors (paper Figs. 
     axes[0].set_title(title)
     axes[0].legend(loc="upper right")
     axes[-1].set_xlabel("t (s)")
-    return _save(fig, out)
+    return _save(fig, out, ERRORS_MARGINS)
 
 
 def cumulative_indices(flights: dict, out: Path) -> Path:
@@ -70,11 +83,12 @@ def cumulative_indices(flights: dict, out: Path) -> Path:
         for ax, (f, name) in zip(axes.ravel(), ((a, "IAE"), (s, "ISE"), (t * a, "ITAE"), (t * s, "ITSE"))):
             ax.plot(t, mid(f), lw=1.2, label=label)
             ax.set_title(f"cumulative {name} (x + y + z)")
+            ax.ticklabel_format(axis="y", style="sci", scilimits=(-3, 4))   # 2.5 ×1e−5, not 0.000025
             ax.grid(True, alpha=0.3)
     axes[0, 0].legend(loc="upper left")
     for ax in axes[1]:
         ax.set_xlabel("t (s)")
-    return _save(fig, out)
+    return _save(fig, out, INDICES_MARGINS)
 
 
 def flight_figures(flights: dict, out_dir: Path, parallel: bool = False, also=()) -> list[Path]:

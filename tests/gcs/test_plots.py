@@ -33,9 +33,9 @@ def figures(monkeypatch):
     """Every figure the module saves, kept open for inspection (and still written)."""
     kept = []
 
-    def keep(fig, out):
+    def keep(fig, out, margins=None):
         kept.append(fig)
-        fig.tight_layout()
+        fig.subplots_adjust(**margins) if margins else fig.tight_layout()
         fig.savefig(out, dpi=110)
         return out
     monkeypatch.setattr(plots, "_save", keep)
@@ -76,6 +76,30 @@ def test_the_path_figure_draws_reference_and_flight(log, figures, tmp_path):
     assert ref.get_linestyle() == "--"
     assert np.array_equal(ref.get_data_3d()[0], log[:, C["xd_m"]])
     assert np.array_equal(flown.get_data_3d()[1], log[:, C["y_m"]])
+
+
+@pytest.mark.parametrize("scale", [1.0, 1e5, 1e-4])
+@pytest.mark.parametrize("draw", [plots.path_3d, plots.errors, plots.cumulative_indices])
+def test_the_fixed_margins_clip_no_text_and_no_panel_s_text_overlaps_another_s(log, figures, tmp_path, draw, scale):
+    """The flight figures are laid out by fixed margins, not matplotlib's tight layout (which
+    draws each figure twice): every title, label and tick label lies inside the picture and
+    clear of the other panels' text, for the figure-8's millimetre errors and for a diverged
+    flight's (errors 1e5 times as large: wide tick labels, an offset exponent) or tiny ones."""
+    d = log.copy()
+    for a in ("x_m", "y_m", "z_m"):
+        d[:, C[a]] = d[:, C[a[0] + "d_m"]] + scale * (d[:, C[a]] - d[:, C[a[0] + "d_m"]])
+    draw({"smc": d, "pid": d + 0.01 * scale}, tmp_path / "f.png")
+    fig = figures[0]
+    fig.set_dpi(110)                                 # as saved
+    fig.canvas.draw()
+    renderer = fig.canvas.get_renderer()
+    page = fig.bbox
+    boxes = [ax.get_tightbbox(renderer) for ax in fig.axes]   # each panel with all its drawn text
+    for k, b in enumerate(boxes):
+        assert page.x0 - 1 <= b.x0 and b.x1 <= page.x1 + 1 and page.y0 - 1 <= b.y0 and b.y1 <= page.y1 + 1, \
+            f"{draw.__name__}: panel {k}'s text reaches {b}, outside the picture {page}"
+        for k2, b2 in enumerate(boxes[k + 1:], k + 1):
+            assert not b.overlaps(b2), f"{draw.__name__}: panels {k} and {k2} overlap: {b} and {b2}"
 
 
 def test_the_pngs_are_pictures_of_the_stated_size_with_something_drawn(log, tmp_path):
