@@ -231,10 +231,11 @@ def cmd_fly(args) -> int:
             link.close()
         fly.write_outputs(out, summary, data)
     else:
-        def started(instance: int) -> None:
+        def started(pair) -> None:
             marks.append(("pair_up", time.perf_counter()))
-            print(f"flying {mission.source} with {controller} on instance {instance}", flush=True)
-            fly.prefetch_plots()   # matplotlib's import on the CPU the flight leaves free
+            print(f"flying {mission.source} with {controller} on instance {pair.instance}", flush=True)
+            if not pair.forked:        # else the fork server draws the figures (fly.write_outputs)
+                fly.prefetch_plots()   # matplotlib's import on the CPU the flight leaves free
 
         def flown(summary, data) -> None:
             marks.append(("flown", time.perf_counter()))

@@ -73,8 +73,8 @@ def fly_on_new_pair(mission: Mission, controller: str, gains: dict | None, log_d
     gcs.processes.claim_instance claims one (``sim_args`` for the simulator, e.g. a --vehicle;
     ``signing_key_file``: the FC requires MAVLink 2 signing with that key and the link signs),
     fly ``mission`` once, stop the pair; returns fly()'s (summary, log array). ``on_start``
-    is called with the instance once the pair is up, ``after`` with (summary, log array) once
-    the flight is over, while the pair shuts down."""
+    is called with the Pair once it is up, ``after`` with (summary, log array) once the
+    flight is over, while the pair shuts down."""
     key = signing.read_key(signing_key_file) if signing_key_file else None
     fc_args = ("--signing-key", str(signing_key_file)) if signing_key_file else ()
     instance, claim = claim_instance(first_instance)
@@ -84,7 +84,7 @@ def fly_on_new_pair(mission: Mission, controller: str, gains: dict | None, log_d
         def start() -> None:
             pair.start()
             if on_start is not None:
-                on_start(instance)
+                on_start(pair)
         try:
             link = link_after(start, pair.url, timeout_s=20, signing_key=key)
             try:
@@ -104,16 +104,70 @@ def fly_on_new_pair(mission: Mission, controller: str, gains: dict | None, log_d
 def write_outputs(out: Path, summary: dict, data, meta: dict | None = None, parallel: bool = False) -> None:
     """summary.json, flight.csv and the figures; ``meta`` defaults to the FC log's own.
     flight.csv comes after summary.json (a flight.csv marks a flown study flight:
-    gcs.reproduce). ``parallel`` (gcs fly): the CSV (0.2 s of text) and the three figures at
-    once, each in a forked process of its own."""
+    gcs.reproduce). ``parallel`` (gcs fly): the CSV (0.1 s of text) and the three figures at
+    once: each figure drawn by a child of ``$QUADTUNE_FORKSERVER``'s server when it takes
+    them (matplotlib already loaded there, its figures warmed: _drawn_by_server), else in a
+    forked process of this one."""
     out.mkdir(parents=True, exist_ok=True)
     if meta is None:
         meta = flightlog.read(summary["fc_log"])[1]
     write_summary(out, summary, log=str((out / "flight.csv").resolve()))
+    csv = (flightlog.write, (out / "flight.csv", data, meta))
+    if parallel and _drawn_by_server(out, summary, data, csv):
+        return
     _await_prefetch()
     from gcs import plots
-    plots.flight_figures({summary["controller"]: data}, out, parallel=parallel,
-                         also=[(flightlog.write, (out / "flight.csv", data, meta))])
+    plots.flight_figures({summary["controller"]: data}, out, parallel=parallel, also=[csv])
+
+
+FIGURES = ("path3d", "errors", "indices")   # gcs.plots.FLIGHT_FIGURES, named without importing matplotlib
+FIGURE_TIMEOUT_S = 120.0                    # a server's child still drawing by then is killed, its figure drawn here
+
+
+def _drawn_by_server(out: Path, summary: dict, data, job) -> bool:
+    """The flight figures (out/NAME.png) drawn by children of ``$QUADTUNE_FORKSERVER``'s
+    server (``python -m gcs.plots NAME ...`` of the FC's log file) while ``job`` (f, args)
+    runs here; False, with nothing drawn and ``job`` not run, if there is no server or it
+    refuses. A figure a child failed to draw, or was still drawing after FIGURE_TIMEOUT_S, is
+    drawn here, raising as drawing it in order would; on any error or Ctrl-C here no child
+    outlives the call."""
+    import subprocess
+
+    from quadlib import forkserver
+
+    if not os.environ.get(forkserver.ENV_VAR):
+        return False
+    children, here = [], []
+    try:
+        for name in FIGURES:
+            child = forkserver.spawn("gcs.plots", [name, summary["controller"], str(summary["fc_log"]),
+                                                   str(out / f"{name}.png")], dict(os.environ), fallback=False)
+            if child is None:
+                if not children:
+                    return False
+                here.append(name)
+            else:
+                children.append((name, child))
+        job[0](*job[1])
+        end = time.monotonic() + FIGURE_TIMEOUT_S
+        while children:
+            name, child = children[0]
+            try:
+                child.communicate(timeout=max(0.0, end - time.monotonic()))
+            except subprocess.TimeoutExpired:
+                child.kill()
+            children.pop(0)
+            if child.wait() != 0:
+                here.append(name)
+        if here:
+            from gcs import plots
+            for name in here:
+                plots.FLIGHT_FIGURES[name]({summary["controller"]: data}, out / f"{name}.png")
+        return True
+    finally:
+        for _, child in children:
+            child.kill()
+            child.wait()
 
 
 def write_timing(out: Path, marks: list, flight_wall_s: float) -> None:

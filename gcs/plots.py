@@ -91,13 +91,52 @@ def cumulative_indices(flights: dict, out: Path) -> Path:
     return _save(fig, out, INDICES_MARGINS)
 
 
+FLIGHT_FIGURES = {"path3d": path_3d, "errors": errors, "indices": cumulative_indices}   # each NAME.png
+
+
+def warm_up() -> None:
+    """Draw each flight figure once, of a short made-up flight, into memory: a fork server
+    does this once (gcs.processes.PRELOAD), so that the children it forks to draw a flight's
+    figures (main) find matplotlib's fonts, the 3-D axes and the PNG writer loaded."""
+    import io
+
+    t = np.linspace(0.0, 2.0, 200)
+    d = np.zeros((t.size, len(COL)))
+    d[:, COL["t_s"]] = t
+    d[:, COL["xd_m"]], d[:, COL["yd_m"]], d[:, COL["zd_m"]] = np.cos(t), np.sin(2 * t), 1.0
+    d[:, COL["x_m"]], d[:, COL["y_m"]], d[:, COL["z_m"]] = np.cos(t) + 1e-3, np.sin(2 * t), 1.0 - 1e-3 * t
+    for draw in FLIGHT_FIGURES.values():
+        draw({"warm-up": d}, io.BytesIO())
+
+
+def main(argv=None) -> int:
+    """``python -m gcs.plots NAME LABEL LOG OUT``: the flight figure NAME (a key of
+    FLIGHT_FIGURES) of the FC log LOG (.npy), its line labelled LABEL, to OUT: what `gcs fly`
+    asks a fork server's child for (gcs.fly.write_outputs)."""
+    import sys
+
+    from quadlib import flightlog
+
+    argv = sys.argv[1:] if argv is None else argv
+    if len(argv) != 4 or argv[0] not in FLIGHT_FIGURES:
+        print(f"usage: python -m gcs.plots {{{','.join(FLIGHT_FIGURES)}}} LABEL LOG.npy OUT.png", file=sys.stderr)
+        return 2
+    name, label, log, out = argv
+    try:
+        data, _ = flightlog.read(log)
+    except (OSError, ValueError, KeyError, TypeError) as exc:
+        print(f"gcs.plots: {log}: {exc}", file=sys.stderr)
+        return 1
+    FLIGHT_FIGURES[name]({label: data}, Path(out))
+    return 0
+
+
 def flight_figures(flights: dict, out_dir: Path, parallel: bool = False, also=()) -> list[Path]:
     """path3d.png, errors.png, indices.png; ``parallel``: each drawn in a process of its own
     at once (render_forked), the same files as drawn one after the other, with the ``also``
     jobs ((f, args), each writing a file) among them."""
     out_dir.mkdir(parents=True, exist_ok=True)
-    figures = ((path_3d, out_dir / "path3d.png"), (errors, out_dir / "errors.png"),
-               (cumulative_indices, out_dir / "indices.png"))
+    figures = [(draw, out_dir / f"{name}.png") for name, draw in FLIGHT_FIGURES.items()]
     jobs = [*also, *((f, (flights, p)) for f, p in figures)]
     if parallel:
         render_forked(jobs)
@@ -240,3 +279,7 @@ def index_bars(mean_std: dict, out: Path) -> Path:
         ax.grid(True, axis="y", alpha=0.3)
     fig.suptitle("Tuned controllers: mean ± std over seeds")
     return _save(fig, out)
+
+
+if __name__ == "__main__":
+    raise SystemExit(main())

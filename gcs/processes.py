@@ -26,8 +26,9 @@ FIRST_FLY_INSTANCE = 0
 FIRST_CAMPAIGN_INSTANCE = 100
 READY_TIMEOUT_S = 300.0
 # what a fork server imports and warms for the pairs it forks (quadlib.forkserver; its children
-# then start in milliseconds): the simulator's and the flight controller's code and kernels
-PRELOAD = ("sitl.server", "sitl.kernel:warm_up", "fc.autopilot:warm_up")
+# then start in milliseconds): the simulator's and the flight controller's code and kernels,
+# and matplotlib with the flight figures, which `gcs fly` asks it to draw (gcs.fly.write_outputs)
+PRELOAD = ("sitl.server", "sitl.kernel:warm_up", "fc.autopilot:warm_up", "gcs.plots:warm_up")
 
 
 def ports(instance: int) -> tuple[int, int, int]:
@@ -194,6 +195,11 @@ class Pair:
 
     def alive(self) -> bool:
         return bool(self.procs) and all(p.poll() is None for p in self.procs)
+
+    @property
+    def forked(self) -> bool:
+        """Both forked by a fork server (not new interpreters): one that took our code."""
+        return bool(self.procs) and all(isinstance(p, forkserver.Child) for p in self.procs)
 
     def terminate(self) -> None:
         """Ask both to stop (SIGTERM) without waiting; stop() then waits (asking again is

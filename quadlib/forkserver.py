@@ -154,9 +154,10 @@ def _child(req: dict, fds: list[int], close: list) -> None:
 
 def code_version() -> str:
     """The quadtune tree a child would run: its path and each source file's size and mtime
-    (fc, sitl, quadlib: what a pair imports), so an edit after the server started is seen."""
+    (fc, sitl, quadlib: what a pair imports; gcs: its figures, gcs.processes.PRELOAD), so an
+    edit after the server started is seen."""
     h = hashlib.sha256(CODE.encode())
-    for package in ("fc", "sitl", "quadlib"):
+    for package in ("fc", "sitl", "quadlib", "gcs"):
         for root, dirs, files in os.walk(os.path.join(CODE, package)):
             dirs[:] = sorted(d for d in dirs if d != "__pycache__")
             for name in sorted(f for f in files if f.endswith(".py")):
@@ -432,13 +433,13 @@ def _ask(path: str, module: str, args: list[str], env: dict):
                  open(err_r, "r", encoding="utf-8", errors="replace"))
 
 
-def spawn(module: str, args, env: dict, server: str | None = None):
+def spawn(module: str, args, env: dict, server: str | None = None, fallback: bool = True):
     """``python -m MODULE ARGS`` with stdout to /dev/null and stderr a text pipe: forked by the
     server at ``server`` (default ``$QUADTUNE_FORKSERVER``) when one accepts, else a new
-    interpreter (subprocess.Popen)."""
+    interpreter (subprocess.Popen), or None if not ``fallback``."""
     path = server or os.environ.get(ENV_VAR)
     child = _ask(path, module, list(args), env) if path else None
-    if child is not None:
+    if child is not None or not fallback:
         return child
     return subprocess.Popen([sys.executable, "-m", module, *args], stdout=subprocess.DEVNULL,
                             stderr=subprocess.PIPE, text=True, env=env, start_new_session=True)

@@ -1,6 +1,7 @@
 """GIVEN ``gcs forkserver`` running, as a user starts it, and its export line in the environment
 WHEN ``gcs fly`` and ``gcs launch`` start their pairs THEN the pairs are forked from it (its
-children, started in a fraction of a new interpreter's time) and fly the plain processes' bits;
+children, started in a fraction of a new interpreter's time) and fly the plain processes' bits,
+and `gcs fly`'s figures, drawn by the server's children, are the plain run's files;
 Ctrl-C stops it and its children; a socket path already there gets one line and status 2."""
 from __future__ import annotations
 
@@ -58,7 +59,8 @@ def test_gcs_fly_with_the_export_forks_its_pair_and_flies_the_plain_bits(server,
     _, env = server
     forked = fly(tmp_path / "forked", env)
     plain = fly(tmp_path / "plain", OWN_CHILDREN_ENV)
-    assert (tmp_path / "forked" / "flight.csv").read_bytes() == (tmp_path / "plain" / "flight.csv").read_bytes()
+    for name in ("flight.csv", "path3d.png", "errors.png", "indices.png"):   # the figures drawn by the server's children
+        assert (tmp_path / "forked" / name).read_bytes() == (tmp_path / "plain" / name).read_bytes(), name
     a, b = (json.loads((tmp_path / d / "summary.json").read_text()) for d in ("forked", "plain"))
     assert [a[k] for k in ("iae", "ise", "itae", "itse")] == [b[k] for k in ("iae", "ise", "itae", "itse")]
     # two interpreters importing numba and scipy (seconds) against two forks (tens of ms)

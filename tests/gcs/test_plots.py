@@ -168,3 +168,65 @@ def test_a_forked_child_that_hangs_is_killed_and_its_job_run_here(tmp_path):
     assert plots.render_forked([(slow, (tmp_path / "a",)), (good, (tmp_path / "b",))], timeout_s=0.5) == 1
     assert time.monotonic() - t0 < 30
     assert (tmp_path / "a").read_text() == "here" and (tmp_path / "b").read_text() == "ok"
+
+
+DRAW_BY_SERVER = """
+import json, sys
+from pathlib import Path
+from gcs import fly
+from quadlib import flightlog
+out, log, named = Path(sys.argv[1]), sys.argv[2], sys.argv[3]
+data, meta = flightlog.read(log)
+drawn = fly._drawn_by_server(out, {"controller": "smc", "fc_log": named}, data,
+                             (flightlog.write, (out / "flight.csv", data, meta)))
+print(json.dumps({"drawn": drawn, "matplotlib": "matplotlib" in sys.modules}))
+"""
+
+
+def _draw_by_server(tmp_path, name, log_file, named, env):
+    import json
+    import subprocess
+    import sys
+
+    from tests.paths import ROOT
+
+    out = tmp_path / name
+    out.mkdir()
+    r = subprocess.run([sys.executable, "-c", DRAW_BY_SERVER, str(out), str(log_file), str(named)],
+                       capture_output=True, text=True, timeout=300, cwd=ROOT, env=env)
+    assert r.returncode == 0, r.stderr
+    return out, json.loads(r.stdout)
+
+
+@pytest.mark.parametrize("case", ["server", "its children fail", "no server", "refused"])
+def test_gcs_fly_s_figures_drawn_by_the_fork_server_are_the_files_drawn_in_order(log, tmp_path, case):
+    """`gcs fly` with a fork server (``$QUADTUNE_FORKSERVER``, the suite's own: conftest)
+    asks it to draw the three figures (gcs.plots preloaded and warmed there) and writes its
+    CSV meanwhile, never importing matplotlib itself: the files are byte for byte those drawn
+    one after the other here. Children that fail (a log file they cannot read) leave their
+    figures to be drawn here, the same files; no server, or one that refuses (another
+    QUADTUNE_ setting than it was started with), draws nothing and writes nothing, so that
+    the caller draws them as before."""
+    import os
+
+    from quadlib import forkserver
+    from tests.pairs import OWN_CHILDREN_ENV
+
+    log_file = tmp_path / "flight-0001.npy"
+    flightlog.write(log_file, log, {"outcome": "COMPLETED"})
+    seq = tmp_path / "seq"
+    plots.flight_figures({"smc": log}, seq, also=[(flightlog.write, (seq / "flight.csv", log,
+                                                                     {"outcome": "COMPLETED"}))])
+    env = {"server": dict(os.environ), "its children fail": dict(os.environ), "no server": OWN_CHILDREN_ENV,
+           "refused": {**os.environ, "QUADTUNE_NOT_THE_SERVERS": "1"}}[case]
+    assert env.get(forkserver.ENV_VAR) or case == "no server"
+    named = tmp_path / "missing.npy" if case == "its children fail" else log_file
+    out, said = _draw_by_server(tmp_path, "out", log_file, named, env)
+    names = ("path3d.png", "errors.png", "indices.png", "flight.csv")
+    if case in ("no server", "refused"):
+        assert said == {"drawn": False, "matplotlib": False}
+        assert not any((out / n).exists() for n in names)
+        return
+    assert said == {"drawn": True, "matplotlib": case == "its children fail"}
+    for n in names:
+        assert (out / n).read_bytes() == (seq / n).read_bytes(), n
