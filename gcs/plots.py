@@ -65,7 +65,7 @@ def errors(flights: dict, out: Path, title: str = "Tracking errors (paper Figs. 
             ax.plot(t, d[:, COL[a]] - d[:, COL[b]], lw=1, label=label)
             ax.set_ylabel(f"e_{name} (m)")
             ax.grid(True, alpha=0.3)
-    axes[0].set_title(title)
+    axes[0].set_title(title, y=1.0)
     axes[0].legend(loc="upper right")
     axes[-1].set_xlabel("t (s)")
     return _save(fig, out, ERRORS_MARGINS)
@@ -82,7 +82,7 @@ def cumulative_indices(flights: dict, out: Path) -> Path:
         mid = lambda f: np.concatenate([[0.0], np.cumsum(0.5 * (f[1:] + f[:-1]) * dt[1:])])  # noqa: E731
         for ax, (f, name) in zip(axes.ravel(), ((a, "IAE"), (s, "ISE"), (t * a, "ITAE"), (t * s, "ITSE"))):
             ax.plot(t, mid(f), lw=1.2, label=label)
-            ax.set_title(f"cumulative {name} (x + y + z)")
+            ax.set_title(f"cumulative {name} (x + y + z)", y=1.0)   # y given: no search for a place (same picture)
             ax.ticklabel_format(axis="y", style="sci", scilimits=(-3, 4))   # 2.5 ×1e−5, not 0.000025
             ax.grid(True, alpha=0.3)
     axes[0, 0].legend(loc="upper left")
