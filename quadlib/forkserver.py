@@ -1,5 +1,6 @@
 """A fork server: one process that has imported and warmed the simulator's and the flight
-controller's code once, and forks a child for each ``python -m MODULE ARGS`` it is asked for.
+controller's code once (and whatever else its PRELOAD names: gcs.processes.PRELOAD adds the
+flight figures), and forks a child for each ``python -m MODULE ARGS`` it is asked for.
 Each of those processes otherwise pays about 1.6 s of imports (numba, scipy, numpy; the
 README's Speed section) before it listens; a forked one listens in milliseconds.
 
