@@ -212,6 +212,9 @@ def test_gcs_fly_s_figures_drawn_by_the_fork_server_are_the_files_drawn_in_order
     from quadlib import forkserver
     from tests.pairs import OWN_CHILDREN_ENV
 
+    from gcs import fly
+
+    assert fly.FIGURES == tuple(plots.FLIGHT_FIGURES)     # gcs fly names them without importing matplotlib
     log_file = tmp_path / "flight-0001.npy"
     flightlog.write(log_file, log, {"outcome": "COMPLETED"})
     seq = tmp_path / "seq"
