@@ -17,20 +17,31 @@ the vehicle, a link or pair that failed, a port in use); 2 bad usage or a bad in
 """
 from __future__ import annotations
 
-import argparse
-import json
-import math
 import os
 import sys
-import time
-from datetime import datetime
-from pathlib import Path
 
-from quadlib.config import ConfigError
-from quadlib.lifecycle import wait_through_interrupt
-from quadlib.params import CONTROLLERS
-from gcs.optimizers import OPTIMIZERS
-from quadlib.indices import INDEX_NAMES
+# `gcs fly` with a fork server exported runs in a child of it, which has this module's imports
+# (numpy, pymavlink, gcs) and matplotlib loaded: this process only relays (quadlib.forkserver.run_here)
+if __name__ == "__main__" and sys.argv[1:2] == ["fly"] and os.environ.get("QUADTUNE_FORKSERVER"):
+    from quadlib import forkserver, lifecycle
+
+    if lifecycle.LAUNCHER is None:        # not already the server's child
+        _relayed = forkserver.run_here("gcs", sys.argv[1:])
+        if _relayed is not None:
+            sys.exit(_relayed)
+
+import argparse  # noqa: E402
+import json  # noqa: E402
+import math  # noqa: E402
+import time  # noqa: E402
+from datetime import datetime  # noqa: E402
+from pathlib import Path  # noqa: E402
+
+from quadlib.config import ConfigError  # noqa: E402
+from quadlib.lifecycle import wait_through_interrupt  # noqa: E402
+from quadlib.params import CONTROLLERS  # noqa: E402
+from gcs.optimizers import OPTIMIZERS  # noqa: E402
+from quadlib.indices import INDEX_NAMES  # noqa: E402
 
 DEFAULT_MISSION = "missions/figure8.yaml"     # shipped in the package too (gcs/missions/)
 DEFAULT_CONTROLLER = "smc"
@@ -560,5 +571,24 @@ def main(argv=None) -> int:
         return EXIT_FAILED
 
 
+def _as_relayed() -> None:
+    """In a fork server's child that runs a relayed command (run_here): Ctrl-C raising
+    KeyboardInterrupt, as in any interpreter (the server's children start with SIGINT's
+    default action, which would end us at once, our pair left running), stdout line-buffered
+    on a terminal, as the asker's own would be (the server's was a pipe), and a Ctrl-C of ours
+    when the asker dies, so nothing runs on after it."""
+    import signal
+
+    from quadlib import lifecycle
+
+    signal.signal(signal.SIGINT, signal.default_int_handler)
+    sys.stdout.reconfigure(line_buffering=sys.stdout.isatty())
+    lifecycle.exit_with_parent(lambda: os.kill(os.getpid(), signal.SIGINT))
+
+
 if __name__ == "__main__":
+    from quadlib import lifecycle as _lifecycle
+
+    if _lifecycle.LAUNCHER is not None:
+        _as_relayed()
     sys.exit(main())

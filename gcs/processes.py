@@ -27,8 +27,10 @@ FIRST_CAMPAIGN_INSTANCE = 100
 READY_TIMEOUT_S = 300.0
 # what a fork server imports and warms for the pairs it forks (quadlib.forkserver; its children
 # then start in milliseconds): the simulator's and the flight controller's code and kernels,
-# and matplotlib with the flight figures, which `gcs fly` asks it to draw (gcs.fly.write_outputs)
-PRELOAD = ("sitl.server", "sitl.kernel:warm_up", "fc.autopilot:warm_up", "gcs.plots:warm_up")
+# matplotlib with the flight figures, which `gcs fly` asks it to draw (gcs.fly.write_outputs),
+# and what `gcs fly` itself imports, which it runs in a child of the server (gcs/__main__.py)
+PRELOAD = ("sitl.server", "sitl.kernel:warm_up", "fc.autopilot:warm_up", "gcs.plots:warm_up", "gcs.optimizers",
+           "gcs.fly")
 
 
 def ports(instance: int) -> tuple[int, int, int]:

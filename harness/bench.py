@@ -69,9 +69,11 @@ def machine_efficiency(mission: Mission, controller: str, workers: int, repeat: 
     """What this machine gives ``workers`` independent CPU-bound processes: the in-process
     loop's median wall time alone over its median with ``workers`` copies running at once
     (1 on a machine whose cores do not slow each other down). The yardstick for the
-    campaign's parallel efficiency."""
+    campaign's parallel efficiency. Three flights at least each way: one flight alone, as
+    ``--repeat 1`` would time it, read anywhere from 1.0 to 2.5 on this kind of machine."""
     import multiprocessing
 
+    repeat = max(repeat, 3)
     alone = statistics.median(_in_process_walls(mission, controller, repeat))
     with multiprocessing.get_context("spawn").Pool(workers) as pool:
         runs = pool.starmap(_in_process_walls, [(mission, controller, repeat)] * workers)

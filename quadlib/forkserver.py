@@ -17,12 +17,20 @@ what the asker would run. The child gets the asker's environment, directory, CPU
 niceness and umask. The server stops when its
 stdin closes (whoever started it is gone) or on SIGTERM, after stopping its children.
 
+The preload's objects are frozen (``gc.freeze``) before the first fork: a child's garbage
+collections then never walk them, which would write to (and so copy) every page they lie on.
+
+``run_here(module, args)`` runs a command in a child of the server as if it ran in the
+asking process (its standard streams, directory, environment, signals and exit status):
+`gcs fly` relays itself so (gcs/__main__.py).
+
 ``spawn(module, args, env)`` is the client: a child of the server named by
 ``$QUADTUNE_FORKSERVER`` (or the one given) when it accepts, else a ``subprocess.Popen`` of
 ``python -m MODULE ARGS``; both have what our callers use of Popen (pid, args, stderr, poll,
 wait, send_signal, terminate, kill, communicate)."""
 from __future__ import annotations
 
+import gc
 import hashlib
 import importlib
 import json
@@ -187,6 +195,7 @@ def serve(path: str, preload: list[str], watch_stdin: bool = True, announce=None
         module = importlib.import_module(name)
         if fn:
             getattr(module, fn)()
+    gc.freeze()   # what the preload made is never scanned by a child's collections: no copy of every page it touched
     if threading.active_count() != 1:   # forking a process with threads copies their locks, held
         print(f"forkserver: {threading.active_count()} threads after the preload; not serving", file=sys.stderr)
         return 1
@@ -384,14 +393,21 @@ def _recv_message(conn: socket.socket) -> dict:
 last_refusal: str | None = None   # why the last request was refused, if one was
 
 
-def _ask(path: str, module: str, args: list[str], env: dict):
+def _ask(path: str, module: str, args: list[str], env: dict, stdio: tuple | None = None):
     """A Child of the server at ``path``, or None if there is none, it is not ours, or it
-    refuses (why in ``last_refusal``)."""
+    refuses (why in ``last_refusal``). ``stdio``: the child's stdin, stdout and stderr, these
+    three descriptors of ours (its ``stderr`` attribute then None); default /dev/null, /dev/null
+    and a pipe to us."""
     global last_refusal
     conn = socket.socket(socket.AF_UNIX, socket.SOCK_STREAM)
     conn.settimeout(10.0)
-    err_r, err_w = os.pipe()
-    devnull = os.open(os.devnull, os.O_RDWR)
+    if stdio is None:
+        err_r, err_w = os.pipe()
+        devnull = os.open(os.devnull, os.O_RDWR)
+        given = [devnull, devnull, err_w]
+    else:
+        err_r = err_w = devnull = -1
+        given = list(stdio)
     fds: list[int] = []
     umask = os.umask(0)
     os.umask(umask)
@@ -403,7 +419,7 @@ def _ask(path: str, module: str, args: list[str], env: dict):
         _send(conn, {"module": module, "args": list(args), "env": dict(env), "cwd": os.getcwd(),
                      "parent": os.getpid(), "executable": sys.executable, "code": code_version(),
                      "cpus": sorted(os.sched_getaffinity(0)), "nice": os.nice(0), "umask": umask},
-              [devnull, devnull, err_w])
+              given)
         head, fds, _, _ = socket.recv_fds(conn, _HEADER.size, 1)
         for fd in fds:
             os.set_inheritable(fd, False)
@@ -417,21 +433,24 @@ def _ask(path: str, module: str, args: list[str], env: dict):
         for fd in fds:
             os.close(fd)
         conn.close()
-        os.close(err_r)
+        if err_r >= 0:
+            os.close(err_r)
         return None
     finally:
-        os.close(err_w)
-        os.close(devnull)
+        if stdio is None:
+            os.close(err_w)
+            os.close(devnull)
     if not isinstance(answer.get("pid"), int) or len(fds) != 1:   # refused: the usual way
         last_refusal = str(answer.get("refused", answer))
         for fd in fds:
             os.close(fd)
         conn.close()
-        os.close(err_r)
+        if err_r >= 0:
+            os.close(err_r)
         return None
     conn.settimeout(None)
     return Child(conn, int(answer["pid"]), fds[0], [sys.executable, "-m", module, *args],
-                 open(err_r, "r", encoding="utf-8", errors="replace"))
+                 None if err_r < 0 else open(err_r, "r", encoding="utf-8", errors="replace"))
 
 
 def spawn(module: str, args, env: dict, server: str | None = None, fallback: bool = True):
@@ -444,6 +463,35 @@ def spawn(module: str, args, env: dict, server: str | None = None, fallback: boo
         return child
     return subprocess.Popen([sys.executable, "-m", module, *args], stdout=subprocess.DEVNULL,
                             stderr=subprocess.PIPE, text=True, env=env, start_new_session=True)
+
+
+RELAYED = (signal.SIGINT, signal.SIGTERM, signal.SIGHUP)   # what run_here passes on to the child
+
+
+def run_here(module: str, args, server: str | None = None) -> int | None:
+    """``python -m MODULE ARGS`` forked by the server at ``server`` (default
+    ``$QUADTUNE_FORKSERVER``) as if it ran in this process: on our stdin, stdout and stderr,
+    in our directory and environment, each of RELAYED sent to us passed on to it (it runs in a
+    session of its own, where a terminal's Ctrl-C does not reach it), and its exit status
+    ours (128 + N for a signal N, as a shell says it). None, with nothing run, if there is no
+    server or it refuses: the caller runs it itself. The child learns of our death through
+    ``lifecycle.LAUNCHER`` (``lifecycle.exit_with_parent``)."""
+    path = server or os.environ.get(ENV_VAR)
+    child = _ask(path, module, list(args), dict(os.environ), stdio=(0, 1, 2)) if path else None
+    if child is None:
+        return None
+    def forward(sig, _frame):   # not child.send_signal: its poll would read the status under our wait
+        try:
+            signal.pidfd_send_signal(child._pidfd, sig)
+        except OSError:         # it has ended meanwhile
+            pass
+    before = {sig: signal.signal(sig, forward) for sig in RELAYED}
+    try:
+        code = child.wait()
+    finally:
+        for sig, handler in before.items():
+            signal.signal(sig, handler)
+    return code if code >= 0 else 128 - code
 
 
 def private_socket(prefix: str = "quadtune-fork-") -> str:

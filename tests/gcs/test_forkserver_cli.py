@@ -2,13 +2,17 @@
 WHEN ``gcs fly`` and ``gcs launch`` start their pairs THEN the pairs are forked from it (its
 children, started in a fraction of a new interpreter's time) and fly the plain processes' bits,
 and `gcs fly`'s figures, drawn by the server's children, are the plain run's files;
-Ctrl-C stops it and its children; a socket path already there gets one line and status 2."""
+`gcs fly` itself runs in a child of the server, saying what the plain command says, and stops
+when its command is killed; Ctrl-C stops the server and its children; a socket path already
+there gets one line and status 2."""
 from __future__ import annotations
 
 import json
+import re
 import signal
 import subprocess
 import sys
+import time
 from pathlib import Path
 
 import pytest
@@ -98,3 +102,64 @@ def test_a_socket_path_already_there_gets_one_line_and_status_2(tmp_path):
                        text=True, timeout=60, cwd=ROOT)
     assert r.returncode == 2 and r.stderr.count("\n") == 1 and str(taken) in r.stderr, r.stderr
     assert taken.read_text() == ""
+
+
+def _comm(pid: int) -> str:
+    try:
+        return Path(f"/proc/{pid}/comm").read_text().strip()
+    except OSError:
+        return ""
+
+
+def test_gcs_fly_with_the_export_runs_in_a_child_of_the_server_and_says_what_the_plain_one_says(server, tmp_path):
+    """`gcs fly` relays itself to a child of the server (quadlib.forkserver.run_here), which
+    has gcs's imports loaded: the command the user started has no child of its own while it
+    flies, one of the server's children is `gcs`, and what it prints on stdout and stderr,
+    and its exit status, are the plain command's — a flight (wall times aside) and a usage
+    error alike."""
+    proc, env = server
+    cmd = [sys.executable, "-m", "gcs", "fly", "missions/figure8.yaml", "--speedup", "4"]
+    relayed = subprocess.Popen([*cmd, "--out", str(tmp_path / "relayed")], stdout=subprocess.PIPE,
+                               stderr=subprocess.PIPE, text=True, cwd=ROOT, env=env)
+    try:
+        first = relayed.stdout.readline()            # the pair is up, the figure-8 flies (7 s at 4x)
+        assert first.startswith("flying missions/figure8.yaml with smc on instance "), first
+        assert children_of(relayed.pid) == []
+        assert "gcs" in [_comm(k) for k in children_of(proc.pid)]
+        rest, err = relayed.communicate(timeout=120)
+    finally:
+        if relayed.poll() is None:
+            relayed.kill()
+            relayed.wait()
+    plain = subprocess.run([*cmd, "--out", str(tmp_path / "plain")], capture_output=True, text=True, timeout=300,
+                           cwd=ROOT, env=OWN_CHILDREN_ENV)
+    assert relayed.returncode == plain.returncode == 0, (err, plain.stderr)
+
+    def said(text):
+        return re.sub(r"in [\d.]+ s of wall time", "in … s of wall time", text).replace(str(tmp_path / "plain"), "OUT")
+    assert said((first + rest).replace(str(tmp_path / "relayed"), str(tmp_path / "plain"))) == said(plain.stdout)
+    assert err == plain.stderr
+    bad = [sys.executable, "-m", "gcs", "fly", "--speedup", "-1"]
+    r = subprocess.run(bad, capture_output=True, text=True, timeout=60, cwd=ROOT, env=env)
+    p = subprocess.run(bad, capture_output=True, text=True, timeout=60, cwd=ROOT, env=OWN_CHILDREN_ENV)
+    assert (r.returncode, r.stdout, r.stderr) == (p.returncode, p.stdout, p.stderr) and r.returncode == 2, r.stderr
+
+
+def test_a_relayed_gcs_fly_whose_command_is_killed_stops_with_its_pair(server, tmp_path):
+    """SIGKILL leaves the user's command no time to pass anything on: the server's child that
+    runs the flight sees it go (lifecycle.LAUNCHER) and stops as on Ctrl-C, its pair with it."""
+    proc, env = server
+    relayed = subprocess.Popen([sys.executable, "-m", "gcs", "fly", "missions/figure8.yaml", "--speedup", "1",
+                                "--out", str(tmp_path / "run")], stdout=subprocess.PIPE, stderr=subprocess.PIPE,
+                               text=True, cwd=ROOT, env=env)
+    first = relayed.stdout.readline()                # flying, in real time (29 s)
+    assert first.startswith("flying "), first
+    kids = children_of(proc.pid)
+    assert sorted(_comm(k) for k in kids) == ["fc", "gcs", "sitl"], [_comm(k) for k in kids]
+    relayed.kill()
+    relayed.wait()
+    deadline = time.monotonic() + 20
+    while time.monotonic() < deadline and [k for k in children_of(proc.pid) if _comm(k)]:
+        time.sleep(0.1)
+    assert [k for k in children_of(proc.pid) if _comm(k)] == [], [_comm(k) for k in children_of(proc.pid)]
+    assert not (tmp_path / "run" / "summary.json").exists()
