@@ -574,15 +574,21 @@ def main(argv=None) -> int:
 def _as_relayed() -> None:
     """In a fork server's child that runs a relayed command (run_here): Ctrl-C raising
     KeyboardInterrupt, as in any interpreter (the server's children start with SIGINT's
-    default action, which would end us at once, our pair left running), stdout line-buffered
-    on a terminal, as the asker's own would be (the server's was a pipe), and a Ctrl-C of ours
-    when the asker dies, so nothing runs on after it."""
+    default action, which would end us at once, our pair left running); stdout and stderr
+    made anew on the asker's descriptors as its interpreter would make them (the server's
+    objects were made for the server's streams: a pipe, or none), unbuffered under
+    PYTHONUNBUFFERED; and a Ctrl-C of ours when the asker dies, so nothing runs on after it."""
+    import io
     import signal
 
     from quadlib import lifecycle
 
     signal.signal(signal.SIGINT, signal.default_int_handler)
-    sys.stdout.reconfigure(line_buffering=sys.stdout.isatty())
+    unbuffered = bool(os.environ.get("PYTHONUNBUFFERED"))
+    for fd, name, errors in ((1, "stdout", "strict"), (2, "stderr", "backslashreplace")):
+        raw = open(fd, "wb", buffering=0, closefd=False)
+        setattr(sys, name, io.TextIOWrapper(raw if unbuffered else io.BufferedWriter(raw), errors=errors,
+                                            line_buffering=fd == 2 or raw.isatty(), write_through=unbuffered))
     lifecycle.exit_with_parent(lambda: os.kill(os.getpid(), signal.SIGINT))
 
 

@@ -195,6 +195,7 @@ def serve(path: str, preload: list[str], watch_stdin: bool = True, announce=None
         module = importlib.import_module(name)
         if fn:
             getattr(module, fn)()
+    gc.collect()  # the preload's garbage (the figures' warm-up) not kept for ever
     gc.freeze()   # what the preload made is never scanned by a child's collections: no copy of every page it touched
     if threading.active_count() != 1:   # forking a process with threads copies their locks, held
         print(f"forkserver: {threading.active_count()} threads after the preload; not serving", file=sys.stderr)
@@ -390,7 +391,9 @@ def _recv_message(conn: socket.socket) -> dict:
     return json.loads(_recv_exact(conn, n))
 
 
+ASK_TIMEOUT_S = 10.0               # a server that has not answered a request by then is given up
 last_refusal: str | None = None   # why the last request was refused, if one was
+last_sent = False                  # whether that request had reached the server (it may have forked)
 
 
 def _ask(path: str, module: str, args: list[str], env: dict, stdio: tuple | None = None):
@@ -398,9 +401,10 @@ def _ask(path: str, module: str, args: list[str], env: dict, stdio: tuple | None
     refuses (why in ``last_refusal``). ``stdio``: the child's stdin, stdout and stderr, these
     three descriptors of ours (its ``stderr`` attribute then None); default /dev/null, /dev/null
     and a pipe to us."""
-    global last_refusal
+    global last_refusal, last_sent
+    last_sent = False
     conn = socket.socket(socket.AF_UNIX, socket.SOCK_STREAM)
-    conn.settimeout(10.0)
+    conn.settimeout(ASK_TIMEOUT_S)
     if stdio is None:
         err_r, err_w = os.pipe()
         devnull = os.open(os.devnull, os.O_RDWR)
@@ -420,6 +424,7 @@ def _ask(path: str, module: str, args: list[str], env: dict, stdio: tuple | None
                      "parent": os.getpid(), "executable": sys.executable, "code": code_version(),
                      "cpus": sorted(os.sched_getaffinity(0)), "nice": os.nice(0), "umask": umask},
               given)
+        last_sent = True
         head, fds, _, _ = socket.recv_fds(conn, _HEADER.size, 1)
         for fd in fds:
             os.set_inheritable(fd, False)
@@ -441,6 +446,7 @@ def _ask(path: str, module: str, args: list[str], env: dict, stdio: tuple | None
             os.close(err_w)
             os.close(devnull)
     if not isinstance(answer.get("pid"), int) or len(fds) != 1:   # refused: the usual way
+        last_sent = False                                          # and nothing forked
         last_refusal = str(answer.get("refused", answer))
         for fd in fds:
             os.close(fd)
@@ -470,22 +476,44 @@ RELAYED = (signal.SIGINT, signal.SIGTERM, signal.SIGHUP)   # what run_here passe
 
 def run_here(module: str, args, server: str | None = None) -> int | None:
     """``python -m MODULE ARGS`` forked by the server at ``server`` (default
-    ``$QUADTUNE_FORKSERVER``) as if it ran in this process: on our stdin, stdout and stderr,
-    in our directory and environment, each of RELAYED sent to us passed on to it (it runs in a
-    session of its own, where a terminal's Ctrl-C does not reach it), and its exit status
-    ours (128 + N for a signal N, as a shell says it). None, with nothing run, if there is no
-    server or it refuses: the caller runs it itself. The child learns of our death through
-    ``lifecycle.LAUNCHER`` (``lifecycle.exit_with_parent``)."""
+    ``$QUADTUNE_FORKSERVER``) in our place: on our stdin, stdout and stderr, in our directory
+    and environment, each of RELAYED sent to us passed on to it (it runs in a session of its
+    own, where a terminal's Ctrl-C does not reach it; those that come while we ask wait until
+    it runs), and its exit status ours (128 + N for a signal N, as a shell says it). None,
+    with nothing run, if there is no server, it refuses, or one of our three streams is
+    closed: the caller runs it itself. 1, with one line on stderr, if the request reached the
+    server and its answer did not come back: a child may be running it, and running it here
+    too would run it twice. The child learns of our death through ``lifecycle.LAUNCHER``
+    (``lifecycle.exit_with_parent``). Not relayed: job control (Ctrl-Z stops us, not it) and
+    our resource limits (it has the server's)."""
     path = server or os.environ.get(ENV_VAR)
-    child = _ask(path, module, list(args), dict(os.environ), stdio=(0, 1, 2)) if path else None
-    if child is None:
+    if not path:
         return None
-    def forward(sig, _frame):   # not child.send_signal: its poll would read the status under our wait
-        try:
-            signal.pidfd_send_signal(child._pidfd, sig)
-        except OSError:         # it has ended meanwhile
-            pass
-    before = {sig: signal.signal(sig, forward) for sig in RELAYED}
+    try:
+        for fd in (0, 1, 2):
+            os.fstat(fd)
+    except OSError:                 # a closed stream: the connection would take its number
+        return None
+    child = None
+
+    def forward(sig, _frame):       # not child.send_signal: its poll would read the status under our wait
+        if child is not None:
+            try:
+                signal.pidfd_send_signal(child._pidfd, sig)
+            except OSError:         # it has ended meanwhile
+                pass
+    signal.pthread_sigmask(signal.SIG_BLOCK, RELAYED)
+    try:
+        child = _ask(path, module, list(args), dict(os.environ), stdio=(0, 1, 2))
+        if child is None:
+            if last_sent:
+                print(f"{module}: the fork server at {path} took the request and did not answer ({last_refusal})",
+                      file=sys.stderr)
+                return 1
+            return None
+        before = {sig: signal.signal(sig, forward) for sig in RELAYED}
+    finally:
+        signal.pthread_sigmask(signal.SIG_UNBLOCK, RELAYED)   # one that came meanwhile: passed on now
     try:
         code = child.wait()
     finally:

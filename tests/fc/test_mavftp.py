@@ -270,9 +270,11 @@ def test_mavproxy_gets_its_parameters_within_3_s_lists_and_fetches_a_flight_log_
     # MAVProxy's debug 2 prints each request and reply: its OpenFileRO of @PARAM/param.pck got NAK FileNotFound (10)
     # at once, not after its retries time out. Timed from the request, not from the vehicle's detection: when
     # MAVProxy asks is its own scheduling (a clean-clone CI run under load asked 1.006 s after detection)
-    asked = [t for t, line in lines if re.search(r"> OP seq:\d+ sess:\d+ opcode:4 req_opcode:0 .*", line)]
-    refused = [t for t, line in lines if re.search(r"< OP seq:\d+ sess:\d+ opcode:129 req_opcode:4 .* \[10\]", line)]
-    assert asked and refused and 0 <= refused[0] - asked[0] < 1.0, text
+    refused = [(t, m.group(1)) for t, line in lines
+               if (m := re.search(r"< OP seq:\d+ sess:(\d+) opcode:129 req_opcode:4 .* \[10\]", line))]
+    assert refused, text
+    asked = [t for t, line in lines if re.search(rf"> OP seq:\d+ sess:{refused[0][1]} opcode:4 req_opcode:0 ", line)]
+    assert asked and 0 <= refused[0][0] - asked[0] < 1.0, text   # the NAK to that session's own open
     assert re.search(rf"\sflight-0001.npy\t{log.stat().st_size}$", text, re.MULTILINE), text
     assert re.search(rf"\sflight-0001.json\t{log.with_suffix('.json').stat().st_size}$", text, re.MULTILINE), text
     assert got.read_bytes() == log.read_bytes()

@@ -135,8 +135,9 @@ def test_gcs_fly_with_the_export_runs_in_a_child_of_the_server_and_says_what_the
                            cwd=ROOT, env=OWN_CHILDREN_ENV)
     assert relayed.returncode == plain.returncode == 0, (err, plain.stderr)
 
-    def said(text):
-        return re.sub(r"in [\d.]+ s of wall time", "in … s of wall time", text).replace(str(tmp_path / "plain"), "OUT")
+    def said(text):   # the wall time and the instance claimed (the other worker's tests claim too) aside
+        text = re.sub(r"in [\d.]+ s of wall time", "in … s of wall time", text)
+        return re.sub(r"on instance \d+", "on instance N", text).replace(str(tmp_path / "plain"), "OUT")
     assert said((first + rest).replace(str(tmp_path / "relayed"), str(tmp_path / "plain"))) == said(plain.stdout)
     assert err == plain.stderr
     bad = [sys.executable, "-m", "gcs", "fly", "--speedup", "-1"]

@@ -189,3 +189,49 @@ def test_a_dead_server_leaves_its_child_running_and_waitable(tmp_path, instance)
             fc.wait(timeout=0.3)
         fc.terminate()                             # still reachable by its pidfd
         assert fc.wait(timeout=10) == 255          # ended; its status went with the server
+
+
+RUN_HERE = """
+import json, os, sys
+from quadlib import forkserver
+if sys.argv[1] == "closed":
+    os.close(0)
+forkserver.ASK_TIMEOUT_S = 1.0
+code = forkserver.run_here("quadlib.params", [], server=sys.argv[2])
+print(json.dumps({"code": code, "sent": forkserver.last_sent}), file=sys.stderr if sys.argv[1] == "closed" else sys.stdout)
+"""
+
+
+@pytest.mark.parametrize("case", ["no answer", "closed"])
+def test_run_here_never_runs_a_command_twice_nor_hands_its_connection_over_as_a_stream(tmp_path, case):
+    """run_here hands the child our three streams. A server that took the request and did not
+    answer may have forked it: 1 and one line, not None (the caller would run it a second
+    time). A closed stdin would give the connection its number, and the child the
+    connection as its stdin: None before anything is asked."""
+    import threading
+
+    path = str(tmp_path / "mute.sock")
+    listener = socket.socket(socket.AF_UNIX, socket.SOCK_STREAM)
+    listener.bind(path)
+    listener.listen(1)
+    took = []
+
+    def mute():                        # reads the request, answers nothing
+        listener.settimeout(10)
+        try:
+            conn, _ = listener.accept()
+        except OSError:
+            return
+        took.append(conn.recv(1 << 20))
+        time.sleep(3)
+        conn.close()
+    t = threading.Thread(target=mute, daemon=True)
+    t.start()
+    r = subprocess.run([sys.executable, "-c", RUN_HERE, case, path], capture_output=True, text=True, timeout=60)
+    t.join(5)
+    listener.close()
+    if case == "closed":
+        assert json.loads(r.stderr) == {"code": None, "sent": False} and took == []
+    else:
+        assert json.loads(r.stdout) == {"code": 1, "sent": True}, r.stderr
+        assert took and r.stderr.count("\n") == 1 and "took the request and did not answer" in r.stderr, r.stderr
