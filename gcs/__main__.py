@@ -22,11 +22,11 @@ import sys
 
 # `gcs fly` with a fork server exported runs in a child of it, which has this module's imports
 # (numpy, pymavlink, gcs) and matplotlib loaded: this process only relays (quadlib.forkserver.run_here)
-if __name__ == "__main__" and sys.argv[1:2] == ["fly"] and os.environ.get("QUADTUNE_FORKSERVER"):
+if __name__ == "__main__" and sys.argv[1:2] == ["fly"]:
     from quadlib import forkserver, lifecycle
 
     if lifecycle.LAUNCHER is None:        # not already the server's child
-        _relayed = forkserver.run_here("gcs", sys.argv[1:])
+        _relayed = forkserver.run_here("gcs", sys.argv[1:])   # None: no server (or it refuses), fly here
         if _relayed is not None:
             sys.exit(_relayed)
 

@@ -124,6 +124,13 @@ class LockstepServer:
         if delay > 0:
             time.sleep(delay)
 
+    def _resend(self) -> None:
+        """Nothing came within the resend timeout: the last state again, to a peer that may
+        have missed it (every loop of run's, the compiled one included)."""
+        if self.peer is not None:
+            self.counts["resent"] += 1
+            self._send_state()
+
     def _statustext(self, severity: int, text: str) -> None:
         self._send(simlink.packed(self.mav, self.mav.statustext_encode(severity, text.encode()[:50])))
 
@@ -238,8 +245,7 @@ class LockstepServer:
         if why == kernel.SEND_FAILED:
             self.warn("send", f"cannot send to {self.peer}: {os.strerror(value)}")
         elif why == kernel.RECV_FAILED and value in (errno.EAGAIN, errno.EWOULDBLOCK):   # the resend timeout
-            self.counts["resent"] += 1
-            self._send_state()
+            self._resend()
         elif why == kernel.RECV_FAILED and value != errno.EINTR:   # a signal: back to run, which sees it
             self.counts["socket_error"] += 1
         return None
@@ -307,18 +313,14 @@ class LockstepServer:
                     self.counts["socket_error"] += 1
                     continue
                 if got is None:
-                    if self.peer is not None:
-                        self.counts["resent"] += 1
-                        self._send_state()
+                    self._resend()
                     continue
                 self.handle_datagram(*got)
                 continue
             got = recv_spinning(self.sock, self.opt.spin_s) if self.peer is not None else None
             if got is None:
                 if not select.select([self.sock], [], [], self.opt.resend_s)[0]:
-                    if self.peer is not None:
-                        self.counts["resent"] += 1
-                        self._send_state()
+                    self._resend()
                     continue
                 try:
                     got = self.sock.recvfrom(65536)

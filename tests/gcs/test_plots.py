@@ -31,17 +31,16 @@ def log():
 @pytest.fixture
 def figures(monkeypatch):
     """Every figure the module saves, kept open for inspection (and still written)."""
-    kept = []
+    kept, save, close = [], plots._save, plots.plt.close
 
-    def keep(fig, out, margins=None):
+    def keep(fig, out, margins=None):   # the module's own layout and save; only its close is held back
         kept.append(fig)
-        fig.subplots_adjust(**margins) if margins else fig.tight_layout()
-        fig.savefig(out, dpi=110)
-        return out
+        return save(fig, out, margins)
     monkeypatch.setattr(plots, "_save", keep)
+    monkeypatch.setattr(plots.plt, "close", lambda fig: None)
     yield kept
     for fig in kept:
-        plots.plt.close(fig)
+        close(fig)
 
 
 def test_the_error_panels_draw_the_logs_errors(log, figures, tmp_path):
